@@ -1,0 +1,249 @@
+"""Private numba kernels of the smoothers (ALGORITHMS.md §3.1 mBF, §3.2 UD-RTS).
+
+They take plain arrays, so a closed-loop (feedback/reset) INS filter can feed them the same
+recorded quantities as :func:`navhealth.estimation.linear.run_linear_filter`. Stored inputs
+may be float32 or float64: every product is accumulated in float64 (per-epoch factors are
+copied into float64 work arrays). Outputs are float64 and must be preallocated.
+
+Index convention: epoch i = 0..E-1; Phi[i] maps epoch i to epoch i+1 (Phi[E-1] is unused);
+channel j = 0..m-1 in processing order.
+"""
+
+import numba
+import numpy as np
+
+from ._ud_kernels import mwgs
+
+
+@numba.njit(cache=True)
+def _ud_to_cov_into(U, d, P):
+    n = U.shape[0]
+    for i in range(n):
+        for j in range(i, n):
+            s = 0.0
+            for k in range(j, n):
+                s += U[i, k] * d[k] * U[j, k]
+            P[i, j] = s
+            P[j, i] = s
+    return
+
+
+@numba.njit(cache=True)
+def mbf_backward(
+    x_post, U_post, d_post, Phi, H, nu, alpha, K, used, eps_t,
+    x_smooth, dx, dP_diag, P_smooth_diag, testable, beta_s, lam_out, dP_full, Lam_full,
+):  # fmt: skip
+    """Scalar-sequential modified Bryson-Frazier backward pass (§3.1), O(n^2) per channel.
+
+    Inputs: x_post (E, n) posterior estimates (for a closed-loop filter the pre-reset
+    estimate), U_post (E, n, n), d_post (E, n) posterior factors, Phi (>=E-1, n, n),
+    H (E, m, n) channel rows, nu (E, m) innovations, alpha (E, m) the applied
+    (effective) innovation variances, K (E, m, n) applied gains, used (E, m) bool
+    (False: missing or weight 0 -> skipped), eps_t testability ratio.
+    Outputs: x_smooth = x_post - dx, dx = P lam, dP_diag = diag(P Lam P),
+    P_smooth_diag = diag(P) - dP_diag, testable = dP_kk > 0 and dP_kk >= eps_t P_kk,
+    beta_s = dx^2 / dP_kk where testable else NaN, lam_out (E, n) lambda at the posterior
+    level, and, when their first dimension is E (else pass (0, n, n)), dP_full = P Lam P and
+    Lam_full = Lambda.
+    """
+    E = x_post.shape[0]
+    n = x_post.shape[1]
+    m = H.shape[1]
+    full = dP_full.shape[0] == E
+    keep_lam = Lam_full.shape[0] == E
+    lam = np.zeros(n)
+    Lam = np.zeros((n, n))
+    Uw = np.empty((n, n))
+    dw = np.empty(n)
+    P = np.empty((n, n))
+    T = np.empty((n, n))
+    v = np.empty(n)
+    h = np.empty(n)
+    kv = np.empty(n)
+    F = np.empty((n, n))
+    for i in range(E - 1, -1, -1):
+        Uw[:, :] = U_post[i]
+        dw[:] = d_post[i]
+        _ud_to_cov_into(Uw, dw, P)  # P = P_{i|i}
+        for a in range(n):
+            s = 0.0
+            for b in range(n):
+                s += P[a, b] * lam[b]
+            dx[i, a] = s  # d_i = P lam
+            x_smooth[i, a] = x_post[i, a] - s  # x_{i|E} = x_{i|i} - P lam
+        for a in range(n):  # T = Lam P
+            for b in range(n):
+                s = 0.0
+                for c in range(n):
+                    s += Lam[a, c] * P[c, b]
+                T[a, b] = s
+        for a in range(n):  # dP = P T = P Lam P (only the diagonal unless full)
+            b0 = 0 if full else a
+            b1 = n if full else a + 1
+            for b in range(b0, b1):
+                s = 0.0
+                for c in range(n):
+                    s += P[a, c] * T[c, b]
+                if full:
+                    dP_full[i, a, b] = s
+                if a == b:
+                    dP_diag[i, a] = s
+        for a in range(n):
+            dpk = dP_diag[i, a]
+            P_smooth_diag[i, a] = P[a, a] - dpk
+            ok = dpk > 0.0 and dpk >= eps_t * P[a, a]  # testability guard (§3.4)
+            testable[i, a] = ok
+            beta_s[i, a] = dx[i, a] ** 2 / dpk if ok else np.nan
+            lam_out[i, a] = lam[a]
+        if keep_lam:
+            Lam_full[i] = Lam
+        if i == 0:
+            break
+        for j in range(m - 1, -1, -1):  # reverse processing order
+            if not used[i, j]:
+                continue
+            a_j = np.float64(alpha[i, j])
+            for a in range(n):
+                h[a] = H[i, j, a]
+                kv[a] = K[i, j, a]
+            s = 0.0
+            for a in range(n):
+                s += kv[a] * lam[a]
+            s += nu[i, j] / a_j
+            for a in range(n):
+                lam[a] -= h[a] * s  # lam <- (I - K h)' lam - h' nu/alpha
+            sk = 0.0
+            for a in range(n):
+                t = 0.0
+                for b in range(n):
+                    t += Lam[a, b] * kv[b]
+                v[a] = t  # v = Lam K
+                sk += kv[a] * t  # sk = K' Lam K
+            sk += 1.0 / a_j
+            for a in range(n):  # Lam <- B' Lam B + h'h/alpha = Lam - h v' - v h' + (sk) h h'
+                for b in range(n):
+                    Lam[a, b] += -h[a] * v[b] - v[a] * h[b] + sk * h[a] * h[b]
+        F[:, :] = Phi[i - 1]
+        for a in range(n):  # lam <- Phi' lam
+            s = 0.0
+            for b in range(n):
+                s += F[b, a] * lam[b]
+            v[a] = s
+        lam[:] = v
+        for a in range(n):  # T = Lam Phi
+            for b in range(n):
+                s = 0.0
+                for c in range(n):
+                    s += Lam[a, c] * F[c, b]
+                T[a, b] = s
+        for a in range(n):  # Lam <- Phi' T, symmetrised
+            for b in range(a, n):
+                s = 0.0
+                for c in range(n):
+                    s += F[c, a] * T[c, b]
+                Lam[a, b] = s
+        for a in range(n):
+            for b in range(a):
+                Lam[a, b] = Lam[b, a]
+    return
+
+
+@numba.njit(cache=True)
+def ud_rts_backward(
+    x_post, U_post, d_post, x_prior, U_prior, d_prior, Phi, G, q, x_s, U_s, d_s,
+):  # fmt: skip
+    """RTS smoother in U-D form (§3.2): x_s (E, n), U_s (E, n, n), d_s (E, n) of P_{i|E}.
+
+    G (>=E-1, n, p), q (>=E-1, p): noise input of the step i -> i+1 (same index as Phi).
+    A zero prior pivot d-_{i+1,k} = 0 is treated as a pseudo-inverse (that row of the
+    smoother gain contributes nothing).
+    """
+    E = x_post.shape[0]
+    n = x_post.shape[1]
+    p = G.shape[2]
+    Ni = 2 * n + p
+    P = np.empty((n, n))
+    Uw = np.empty((n, n))
+    dw = np.empty(n)
+    Up = np.empty((n, n))
+    dp = np.empty(n)
+    F = np.empty((n, n))
+    Y = np.empty((n, n))
+    A = np.empty((n, n))
+    B = np.empty((n, n))
+    W = np.empty((n, Ni))
+    Dw = np.empty(Ni)
+    e = np.empty(n)
+    for a in range(n):
+        x_s[E - 1, a] = x_post[E - 1, a]
+        d_s[E - 1, a] = d_post[E - 1, a]
+        for b in range(n):
+            U_s[E - 1, a, b] = U_post[E - 1, a, b]
+    for i in range(E - 2, -1, -1):
+        Uw[:, :] = U_post[i]
+        dw[:] = d_post[i]
+        Up[:, :] = U_prior[i + 1]
+        dp[:] = d_prior[i + 1]
+        F[:, :] = Phi[i]
+        _ud_to_cov_into(Uw, dw, P)
+        for a in range(n):  # Y = Phi P = M'  (M = P Phi')
+            for b in range(n):
+                s = 0.0
+                for c in range(n):
+                    s += F[a, c] * P[c, b]
+                Y[a, b] = s
+        for b in range(n):  # Y <- U-^{-1} Y (back substitution, unit upper)
+            for a in range(n - 1, -1, -1):
+                s = Y[a, b]
+                for c in range(a + 1, n):
+                    s -= Up[a, c] * Y[c, b]
+                Y[a, b] = s
+        for a in range(n):  # Y <- D-^{-1} Y (pseudo-inverse for zero pivots)
+            inv = 1.0 / dp[a] if dp[a] > 0.0 else 0.0
+            for b in range(n):
+                Y[a, b] *= inv
+        for b in range(n):  # Y <- U-'^{-1} Y (forward substitution, unit lower)
+            for a in range(n):
+                s = Y[a, b]
+                for c in range(a):
+                    s -= Up[c, a] * Y[c, b]
+                Y[a, b] = s
+        for a in range(n):  # A = Y' = P Phi' P-^{-1}
+            for b in range(n):
+                A[a, b] = Y[b, a]
+        for a in range(n):  # e = x_{i+1|E} - x_{i+1|i}
+            e[a] = x_s[i + 1, a] - x_prior[i + 1, a]
+        for a in range(n):  # x_{i|E} = x_{i|i} + A e
+            s = x_post[i, a]
+            for b in range(n):
+                s += A[a, b] * e[b]
+            x_s[i, a] = s
+        for a in range(n):  # B = I - A Phi
+            for b in range(n):
+                s = 1.0 if a == b else 0.0
+                for c in range(n):
+                    s -= A[a, c] * F[c, b]
+                B[a, b] = s
+        for a in range(n):
+            for b in range(n):  # W[:, :n] = (I - A Phi) U_{i|i}
+                s = 0.0
+                for c in range(b + 1):
+                    s += B[a, c] * Uw[c, b]
+                W[a, b] = s
+            for b in range(p):  # W[:, n:n+p] = A G
+                s = 0.0
+                for c in range(n):
+                    s += A[a, c] * G[i, c, b]
+                W[a, n + b] = s
+            for b in range(n):  # W[:, n+p:] = A U_{i+1|E}
+                s = 0.0
+                for c in range(b + 1):
+                    s += A[a, c] * U_s[i + 1, c, b]
+                W[a, n + p + b] = s
+        for a in range(n):
+            Dw[a] = dw[a]
+            Dw[n + p + a] = d_s[i + 1, a]
+        for b in range(p):
+            Dw[n + b] = q[i, b]
+        mwgs(W, Dw, U_s[i], d_s[i])
+    return
