@@ -1,0 +1,51 @@
+"""Flight simulation: reference trajectories, sensor errors, faults, flights and fleets.
+
+Pure numpy/scipy. The public API:
+
+* :func:`reference_flight`, :class:`Trajectory` — the true maneuvering flight and its ideal
+  IMU increments (``trajectory``);
+* :func:`gauss_markov`, :func:`white_increments` — exact error processes (``errors``);
+* :class:`FaultSpec`, :func:`parse_fault`, :func:`resolve_magnitude` — fault injection
+  (``faults``; ``SENSOR:KIND:START:MAG[:DURATION]``, DESIGN.md section 7);
+* :func:`simulate_flight` — a FlightLog (format v1, in memory) with optional truth (``flight``);
+* :func:`simulate_fleet`, :class:`FleetPlan`, :class:`Ageing`, :func:`demo_fleet_plan` —
+  N tails x M flights with ageing sensors and scheduled faults (``fleet``).
+
+Every time is seconds since the log's ``start_utc``; the first IMU sample is ``t = 0``.
+"""
+
+from navhealth.simulation.errors import gauss_markov, white_increments
+from navhealth.simulation.faults import (
+    FAULT_KINDS,
+    FAULT_SENSORS,
+    FaultSpec,
+    parse_fault,
+    resolve_magnitude,
+)
+from navhealth.simulation.fleet import (
+    Ageing,
+    FleetFlight,
+    FleetPlan,
+    demo_fleet_plan,
+    simulate_fleet,
+)
+from navhealth.simulation.flight import simulate_flight
+from navhealth.simulation.trajectory import Trajectory, reference_flight
+
+__all__ = [
+    "FAULT_KINDS",
+    "FAULT_SENSORS",
+    "Ageing",
+    "FaultSpec",
+    "FleetFlight",
+    "FleetPlan",
+    "Trajectory",
+    "demo_fleet_plan",
+    "gauss_markov",
+    "parse_fault",
+    "reference_flight",
+    "resolve_magnitude",
+    "simulate_fleet",
+    "simulate_flight",
+    "white_increments",
+]
