@@ -60,9 +60,9 @@ def quat_conjugate(q: ArrayLike) -> FloatArray:
 
 def quat_normalize(q: ArrayLike) -> FloatArray:
     """Scale to unit norm with a non-negative scalar part."""
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[..., :1] < 0.0, -q, q)
+    a = np.asarray(q, dtype=float)
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    return np.where(a[..., :1] < 0.0, -a, a)
 
 
 def rotvec_to_quat(phi: ArrayLike) -> FloatArray:
