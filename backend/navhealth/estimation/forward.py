@@ -1,0 +1,330 @@
+"""Forward pass of the unified cycle: closed-loop INS/GNSS U-D filter and its record.
+
+The record
+----------
+Everything the smoother and the diagnosis need, per filter epoch i (E epochs) and per scalar
+channel j (7, in the order of :data:`ins_model.CHANNELS`): the linearisation ``lin`` from which
+``Phi_i`` is rebuilt, ``x_{i|i}`` before the reset, the corrected navigation solution, the
+running sensor-error estimates, ``diag P_{i|i}``, and per update ``nu, r_nom, r_eff, w, s_a,
+alpha_nom, beta, used``.
+
+Memory choice: **checkpoint-and-recompute.** The U-D factors are stored only at every
+``checkpoint``-th epoch (the prior); the smoother recomputes each segment's factors and gains
+forward from its checkpoint with the same kernels (bit-identical, since the covariance
+recursion does not depend on the data), then sweeps it backward. This costs one more
+covariance pass and saves ``n^2`` floats per epoch, which is what makes a 10 h flight at
+10 Hz with 22 states fit in well under 1 GB (about ``8 * (LIN + 3n + 9*7 + 15)`` bytes per
+epoch: 1.3 kB at n = 22, i.e. 0.05 GB per flight-hour at 10 Hz, against 0.28 GB per hour
+for full float64 U-D factors plus gains). ``ForwardRecord.nbytes`` reports the actual size.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from navhealth.flightlog.log import FlightLog
+from navhealth.kinematics.rotations import dcm_to_quat, euler_to_quat
+from navhealth.sensor_model import SensorModel
+
+from . import _ins_kernels as K
+from ._ud_kernels import MODE_CHERNODAROV, MODE_HUBER, MODE_NONE, MODE_REJECT
+from .ins_model import CHANNELS, StateLayout
+
+FloatArray = NDArray[np.float64]
+
+#: gamma^2 = 1 + 3 sqrt(2): the instantaneous tolerance of beta (ALGORITHMS 4)
+GAMMA2 = 1.0 + 3.0 * math.sqrt(2.0)
+
+_ROBUST_MODES = {
+    "none": MODE_NONE,
+    "huber": MODE_HUBER,
+    "chernodarov": MODE_CHERNODAROV,
+    "reject": MODE_REJECT,
+}
+
+
+@dataclass(frozen=True)
+class FilterOptions:
+    """Settings of the forward filter (stored with every result so it can be reproduced).
+
+    Parameters
+    ----------
+    filter_dt : float
+        Filter epoch interval [s], rounded to a whole number of IMU samples.
+    robust : {"huber", "chernodarov", "reject", "none"}
+        Influence function applied as R inflation (Form A, ALGORITHMS 5.2).
+    huber_c : float
+        Huber limit c (default sqrt(gamma^2) = 2.29); the rejection limit for "reject".
+    adaptive : bool
+        Prior inflation (ALGORITHMS 5.3) while a channel's window F exceeds eta^2_N.
+    window : int
+        Window N of the adaptive trigger.
+    scale_factors : bool
+        Augment accelerometer and gyro scale-factor states (21 states).
+    baro : bool or None
+        Use baro altitude with a baro-bias state; None means "when the log has air data".
+    checkpoint : int
+        Epochs between stored covariance checkpoints.
+    keep_covariance : bool
+        Also keep the full posterior U-D factors of every epoch (``U_post``, ``d_post``);
+        for consistency checks on short flights (n^2 floats per epoch).
+    """
+
+    filter_dt: float = 0.1
+    robust: str = "huber"
+    huber_c: float = math.sqrt(GAMMA2)
+    adaptive: bool = False
+    window: int = 30
+    scale_factors: bool = False
+    baro: bool | None = False
+    checkpoint: int = 50
+    sigma_pos0_m: float = 3.0
+    sigma_vel0_mps: float = 0.1
+    sigma_att0_rad: tuple[float, float, float] = (1e-3, 1e-3, 5e-3)
+    scale_factor_sigma: float = 1e-4
+    q_scale_factor: float = 1e-14
+    baro_tau_s: float = 3600.0
+    r_min: float = 1e-8
+    keep_covariance: bool = False
+
+    def __post_init__(self) -> None:
+        if self.robust not in _ROBUST_MODES:
+            raise ValueError(f"robust must be one of {sorted(_ROBUST_MODES)}, got {self.robust!r}")
+        if not self.filter_dt > 0 or self.window < 1 or self.checkpoint < 1:
+            raise ValueError("filter_dt > 0, window >= 1 and checkpoint >= 1 are required")
+
+    @property
+    def eta2(self) -> float:
+        """Window tolerance eta^2_N = 1 + 3 sqrt(2 / N) (ALGORITHMS 4)."""
+        return 1.0 + 3.0 * math.sqrt(2.0 / self.window)
+
+
+@dataclass
+class ForwardRecord:
+    """What the forward pass produced, per epoch (axis 0) and per channel (axis 1 of 7)."""
+
+    t: FloatArray  #: (E,) epoch times [s since start_utc]
+    k: NDArray[np.int64]  #: (E,) IMU sample index of each epoch
+    lin: FloatArray  #: (E, 24) linearisation of the step into epoch i
+    x: FloatArray  #: (E, n) x_{i|i} before the reset
+    nav: FloatArray  #: (E, 10) corrected navigation state [lat, lon, h, v_n, q_nb]
+    est: FloatArray  #: (E, n - 9) running sensor-error estimates after feedback
+    P_diag: FloatArray  #: (E, n) diag P_{i|i}
+    lever_n: FloatArray  #: (E, 3) C_nb l at the measurement
+    nu: FloatArray  #: (E, 7) innovations (NaN where no update)
+    r_nom: FloatArray  #: (E, 7) nominal variances
+    r_eff: FloatArray  #: (E, 7) variances actually applied (r / w)
+    weight: FloatArray  #: (E, 7) robust weights
+    s_a: FloatArray  #: (E, 7) prior inflation factors (1 = none)
+    alpha: FloatArray  #: (E, 7) nominal innovation variances h P h' + r_nom
+    beta: FloatArray  #: (E, 7) nu^2 / alpha (nominal r, ALGORITHMS 1.3)
+    used: NDArray[np.int8]  #: (E, 7) 1 where the channel updated the state
+    t_meas: FloatArray  #: (E, 2) time of the GNSS fix and the baro sample used (NaN: none)
+    ckpt_U: FloatArray  #: (C, n, n) prior U at checkpoint epochs
+    ckpt_d: FloatArray  #: (C, n)
+    U_post: FloatArray  #: (E, n, n) posterior U when options.keep_covariance, else (0, n, n)
+    d_post: FloatArray  #: (E, n) or (0, n)
+    layout: StateLayout
+    ci: NDArray[np.int64]
+    cf: FloatArray
+    options: FilterOptions
+    model: SensorModel
+    channels: tuple[str, ...] = field(default=CHANNELS)
+
+    @property
+    def nbytes(self) -> int:
+        """Size of the record's arrays in bytes."""
+        return sum(v.nbytes for v in vars(self).values() if isinstance(v, np.ndarray))
+
+    @property
+    def n_epochs(self) -> int:
+        """Number of filter epochs E."""
+        return int(self.t.shape[0])
+
+    def channel(self, name: str) -> int:
+        """Column of a channel in the per-channel arrays."""
+        return self.channels.index(name)
+
+
+def _config(model: SensorModel, layout: StateLayout, options: FilterOptions, use_baro: bool):
+    ci = np.zeros(K.CI_SIZE, dtype=np.int64)
+    ci[K.CI_N] = layout.n
+    ci[K.CI_SA] = layout.i_sa
+    ci[K.CI_SG] = layout.i_sg
+    ci[K.CI_BARO] = layout.i_baro
+    ci[K.CI_ROBUST] = _ROBUST_MODES[options.robust]
+    ci[K.CI_ADAPTIVE] = 1 if options.adaptive else 0
+    ci[K.CI_WINDOW] = options.window
+    ci[K.CI_CKPT] = options.checkpoint
+    ci[K.CI_USE_BARO] = 1 if use_baro else 0
+    cf = np.zeros(K.CF_SIZE)
+    for a, ax in enumerate("xyz"):
+        acc = getattr(model.accel, ax)
+        gyr = getattr(model.gyro, ax)
+        cf[K.CF_TAU_A + a] = acc.tau_s
+        cf[K.CF_TAU_G + a] = gyr.tau_s
+        cf[K.CF_SIG_A + a] = acc.bias_sigma
+        cf[K.CF_SIG_G + a] = gyr.bias_sigma
+        cf[K.CF_ND_A + a] = acc.noise_density
+        cf[K.CF_ND_G + a] = gyr.noise_density
+    baro = model.baro
+    cf[K.CF_TAU_BARO] = baro.tau_s if baro and baro.tau_s else options.baro_tau_s
+    cf[K.CF_SIG_BARO] = baro.bias_sigma_m if baro else 10.0
+    cf[K.CF_C] = options.huber_c
+    cf[K.CF_THR] = GAMMA2
+    cf[K.CF_ETA2] = options.eta2
+    cf[K.CF_Q_SF] = options.q_scale_factor
+    cf[K.CF_R_MIN] = options.r_min
+    return ci, cf
+
+
+def initial_attitude(log: FlightLog, seconds: float = 2.0) -> FloatArray:
+    """q_nb at t[0]: from the manifest, else by coarse alignment on the stationary start.
+
+    Coarse alignment: levelling from the mean specific force (roll, pitch) and gyrocompassing
+    from the mean angular rate (heading), over the first ``seconds`` of IMU data; the reader
+    has already checked that such a log begins stationary.
+    """
+    ini = log.manifest.initial
+    if ini.roll_deg is not None and ini.pitch_deg is not None and ini.heading_deg is not None:
+        return euler_to_quat(
+            math.radians(ini.roll_deg), math.radians(ini.pitch_deg), math.radians(ini.heading_deg)
+        )
+    t = log.imu.t
+    sel = t <= t[0] + seconds
+    dt = float(np.sum(np.diff(t[sel]))) or 1.0
+    f_b = log.imu.dv[sel][1:].sum(axis=0) / dt
+    w_b = log.imu.dtheta[sel][1:].sum(axis=0) / dt
+    # rows of C_nb: down = -f/|f|, north from the horizontal part of the earth rate
+    down_b = -f_b / np.linalg.norm(f_b)
+    north_b = w_b - np.dot(w_b, down_b) * down_b
+    nn = np.linalg.norm(north_b)
+    if nn < 1e-9:
+        raise ValueError("coarse alignment failed: no measurable earth rate in the first samples")
+    north_b /= nn
+    east_b = np.cross(down_b, north_b)
+    C_nb = np.vstack([north_b, east_b, down_b])
+    return dcm_to_quat(C_nb)
+
+
+def _epoch_grid(t: FloatArray, filter_dt: float) -> NDArray[np.int64]:
+    dt_imu = float(np.median(np.diff(t)))
+    step = max(1, int(round(filter_dt / dt_imu)))
+    k = np.arange(0, len(t), step, dtype=np.int64)
+    if k[-1] != len(t) - 1:
+        k = np.append(k, len(t) - 1)
+    return k
+
+
+def run_forward(
+    log: FlightLog, model: SensorModel, options: FilterOptions | None = None
+) -> ForwardRecord:
+    """Run the closed-loop forward filter over one flight (steps 1-2 of the unified cycle).
+
+    Parameters
+    ----------
+    log : FlightLog
+        A validated flight log (increments in body FRD, GNSS in WGS-84).
+    model : SensorModel
+        The sensor model the filter assumes.
+    options : FilterOptions, optional
+        Filter settings; defaults when omitted.
+
+    Returns
+    -------
+    ForwardRecord
+        The record the smoother and the diagnosis consume.
+    """
+    options = options or FilterOptions()
+    imu, gnss = log.imu, log.gnss
+    if len(imu.t) < 3:
+        raise ValueError("the flight has fewer than 3 IMU samples")
+    if len(gnss.t) == 0:
+        raise ValueError("the flight has no GNSS fixes: nothing to aid the INS with")
+    has_air = log.air is not None and len(log.air.t) > 0
+    use_baro = has_air if options.baro is None else (bool(options.baro) and has_air)
+    layout = StateLayout(scale_factors=options.scale_factors, baro_bias=use_baro)
+    ci, cf = _config(model, layout, options, use_baro)
+    n = layout.n
+
+    ini = log.manifest.initial
+    nav0 = np.zeros(10)
+    nav0[0] = math.radians(ini.lat_deg)
+    nav0[1] = math.radians(ini.lon_deg)
+    nav0[2] = ini.alt_m
+    nav0[3:6] = [ini.vn, ini.ve, ini.vd]
+    nav0[6:10] = initial_attitude(log)
+
+    sig0 = np.zeros(n)
+    sig0[0:3] = options.sigma_pos0_m
+    sig0[3:6] = options.sigma_vel0_mps
+    sig0[6:9] = options.sigma_att0_rad
+    for a, ax in enumerate("xyz"):
+        acc = getattr(model.accel, ax)
+        gyr = getattr(model.gyro, ax)
+        sig0[9 + a] = math.hypot(acc.bias_sigma, acc.turn_on_bias_sigma or 0.0)
+        sig0[12 + a] = math.hypot(gyr.bias_sigma, gyr.turn_on_bias_sigma or 0.0)
+        if layout.scale_factors:
+            sig0[15 + a] = acc.scale_factor_sigma or options.scale_factor_sigma
+            sig0[18 + a] = gyr.scale_factor_sigma or options.scale_factor_sigma
+    if layout.baro_bias:
+        sig0[layout.i_baro] = cf[K.CF_SIG_BARO]
+    U0 = np.eye(n)
+    d0 = sig0**2
+
+    # GNSS: positions in radians, variances from the log's sigmas or the model
+    llh = np.column_stack([np.radians(gnss.lat_deg), np.radians(gnss.lon_deg), gnss.alt_m])
+    r_g = np.empty((len(gnss.t), 6))
+    if gnss.sigma_pos is not None and gnss.sigma_vel is not None:
+        r_g[:, :3] = gnss.sigma_pos**2
+        r_g[:, 3:] = gnss.sigma_vel**2
+    else:
+        r_g[:, :3] = np.square(model.gnss.pos_sigma_m)
+        r_g[:, 3:] = np.square(model.gnss.vel_sigma_mps)
+    if has_air:
+        assert log.air is not None
+        air_t, air_alt = log.air.t, log.air.baro_alt_m
+    else:
+        air_t, air_alt = np.zeros(0), np.zeros(0)
+    air_r = (model.baro.noise_m if model.baro else 1.0) ** 2
+
+    k_ep = _epoch_grid(imu.t, options.filter_dt)
+    E = len(k_ep)
+    m = len(CHANNELS)
+    C = (E + options.checkpoint - 1) // options.checkpoint
+
+    def zeros(*shape: int) -> FloatArray:
+        return np.zeros(shape)
+
+    rec: dict[str, Any] = dict(
+        lin=zeros(E, K.LIN_SIZE), x=zeros(E, n), nav=zeros(E, 10), est=zeros(E, n - 9),
+        P_diag=zeros(E, n), lever_n=zeros(E, 3), nu=zeros(E, m), r_nom=zeros(E, m),
+        r_eff=zeros(E, m), weight=zeros(E, m), s_a=zeros(E, m), alpha=zeros(E, m),
+        beta=zeros(E, m), used=np.zeros((E, m), dtype=np.int8), t_meas=zeros(E, 2),
+        ckpt_U=zeros(C, n, n), ckpt_d=zeros(C, n),
+    )  # fmt: skip
+    E_full = E if options.keep_covariance else 0
+    rec["U_post"], rec["d_post"] = zeros(E_full, n, n), zeros(E_full, n)
+    lever_b = np.asarray(log.manifest.lever_arm_m, dtype=float)
+    f64 = np.ascontiguousarray
+    K.ins_forward(
+        f64(imu.t, float), f64(imu.dv, float), f64(imu.dtheta, float), nav0, k_ep,
+        f64(gnss.t, float), f64(llh), f64(gnss.v_n, float), f64(r_g),
+        f64(air_t, float), f64(air_alt, float), float(air_r), lever_b,
+        ci, cf, U0, d0,
+        rec["lin"], rec["x"], rec["nav"], rec["est"], rec["P_diag"], rec["lever_n"],
+        rec["nu"], rec["r_nom"], rec["r_eff"], rec["weight"], rec["s_a"], rec["alpha"],
+        rec["beta"], rec["used"], rec["t_meas"], rec["ckpt_U"], rec["ckpt_d"],
+        rec["U_post"], rec["d_post"],
+    )  # fmt: skip
+    if not np.all(np.isfinite(rec["nav"])):
+        raise ValueError("the forward filter diverged (non-finite navigation state)")
+    return ForwardRecord(
+        t=imu.t[k_ep].astype(float), k=k_ep, layout=layout, ci=ci, cf=cf,
+        options=options, model=model, **rec,
+    )  # fmt: skip
