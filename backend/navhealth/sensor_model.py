@@ -109,7 +109,9 @@ DEFAULT_PRESET = "mid-grade"
 def preset(name: str = DEFAULT_PRESET) -> SensorModel:
     """A built-in sensor model by name (a fresh copy)."""
     if name not in PRESETS:
-        raise ValueError(f"unknown sensor-model preset {name!r}; known: {', '.join(sorted(PRESETS))}")
+        raise ValueError(
+            f"unknown sensor-model preset {name!r}; known: {', '.join(sorted(PRESETS))}"
+        )
     return SensorModel.model_validate(copy.deepcopy(PRESETS[name]))
 
 
@@ -138,7 +140,8 @@ def load_model(spec: str | Path) -> SensorModel:
     path = Path(spec)
     if not path.is_file():
         raise ValueError(
-            f"sensor model {str(spec)!r} is neither a preset ({', '.join(sorted(PRESETS))}) nor a file"
+            f"sensor model {str(spec)!r} is neither a preset "
+            f"({', '.join(sorted(PRESETS))}) nor a file"
         )
     try:
         data = json.loads(path.read_text(encoding="utf-8"))

@@ -21,7 +21,7 @@ from navhealth.estimation import (
 from navhealth.estimation.consistency import nees, true_state
 from navhealth.estimation.ins_model import StateLayout, transition_matrix
 from navhealth.kinematics.strapdown import mechanize
-from navhealth.sensor_model import default_model
+from navhealth.sensor_model import SENSORS, default_model
 from navhealth.simulation import reference_flight, simulate_flight
 
 GAMMA2 = 1.0 + 3.0 * np.sqrt(2.0)
@@ -141,8 +141,7 @@ def test_smoother_does_real_work(flights):
         rms = lambda e: np.sqrt(np.mean(e**2, axis=0))  # noqa: E731
         assert np.all(rms(e_s[:, 0:3]) <= 0.8 * rms(e_f[:, 0:3])), (rms(e_s), rms(e_f))
         assert np.all(rms(e_s[:, 3:6]) <= 0.8 * rms(e_f[:, 3:6]))
-        prior = np.array([model.axis(s).bias_sigma for s in
-                          ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")])  # fmt: skip
+        prior = np.array([model.axis(s).bias_sigma for s in SENSORS])
         observed = np.mean(sm.P_smooth_diag[:, 9:15], axis=0) < 0.5 * prior**2
         assert observed.sum() >= 3, observed
         better = rms(e_s[:, 9:15]) < rms(e_f[:, 9:15])

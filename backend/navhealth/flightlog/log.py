@@ -60,7 +60,7 @@ class Manifest:
 
 @dataclass(frozen=True)
 class ImuData:
-    """IMU increments over ``(t[k-1], t[k]]`` in body FRD; the first covers ``(t0 - 1/rate, t0]``."""
+    """IMU increments over ``(t[k-1], t[k]]``, body FRD; row 0 covers ``(t0 - 1/rate, t0]``."""
 
     t: FloatArray  # (N,)
     dv: FloatArray  # (N, 3) m/s

@@ -135,7 +135,12 @@ def position_rate(lat: ArrayLike, h: ArrayLike, v_n: ArrayLike) -> FloatArray:
 
 
 def ned_offset_m(
-    lat: ArrayLike, lon: ArrayLike, h: ArrayLike, lat_ref: ArrayLike, lon_ref: ArrayLike, h_ref: ArrayLike
+    lat: ArrayLike,
+    lon: ArrayLike,
+    h: ArrayLike,
+    lat_ref: ArrayLike,
+    lon_ref: ArrayLike,
+    h_ref: ArrayLike,
 ) -> FloatArray:
     """Small NED displacement [m] of ``(lat, lon, h)`` from a reference point (local radii).
 
@@ -147,8 +152,10 @@ def ned_offset_m(
     R_M, R_N = radii(lat_ref)
     h_ref = np.asarray(h_ref, dtype=float)
     dn = (np.asarray(lat) - lat_ref) * (R_M + h_ref)
-    de = (np.asarray(lon, dtype=float) - np.asarray(lon_ref, dtype=float)) * (R_N + h_ref) * np.cos(
-        lat_ref
+    de = (
+        (np.asarray(lon, dtype=float) - np.asarray(lon_ref, dtype=float))
+        * (R_N + h_ref)
+        * np.cos(lat_ref)
     )
     dd = -(np.asarray(h, dtype=float) - h_ref)
     return np.stack(np.broadcast_arrays(dn, de, dd), axis=-1)

@@ -22,7 +22,7 @@ FloatArray = NDArray[np.float64]
 
 
 def skew(v: ArrayLike) -> FloatArray:
-    """Cross-product matrix ``[v x]`` so that ``skew(a) @ b == cross(a, b)``; shape ``(..., 3, 3)``."""
+    """Cross-product matrix ``[v x]``: ``skew(a) @ b == cross(a, b)``; shape ``(..., 3, 3)``."""
     v = np.asarray(v, dtype=float)
     out = np.zeros(v.shape[:-1] + (3, 3))
     out[..., 0, 1] = -v[..., 2]
@@ -114,16 +114,36 @@ def dcm_to_quat(C: ArrayLike) -> FloatArray:
         k = int(np.argmax(cand))
         if k == 0:
             s = 2.0 * np.sqrt(1.0 + tr)
-            q = [0.25 * s, (M[2, 1] - M[1, 2]) / s, (M[0, 2] - M[2, 0]) / s, (M[1, 0] - M[0, 1]) / s]
+            q = [
+                0.25 * s,
+                (M[2, 1] - M[1, 2]) / s,
+                (M[0, 2] - M[2, 0]) / s,
+                (M[1, 0] - M[0, 1]) / s,
+            ]
         elif k == 1:
             s = 2.0 * np.sqrt(1.0 + 2.0 * M[0, 0] - tr)
-            q = [(M[2, 1] - M[1, 2]) / s, 0.25 * s, (M[0, 1] + M[1, 0]) / s, (M[0, 2] + M[2, 0]) / s]
+            q = [
+                (M[2, 1] - M[1, 2]) / s,
+                0.25 * s,
+                (M[0, 1] + M[1, 0]) / s,
+                (M[0, 2] + M[2, 0]) / s,
+            ]
         elif k == 2:
             s = 2.0 * np.sqrt(1.0 + 2.0 * M[1, 1] - tr)
-            q = [(M[0, 2] - M[2, 0]) / s, (M[0, 1] + M[1, 0]) / s, 0.25 * s, (M[1, 2] + M[2, 1]) / s]
+            q = [
+                (M[0, 2] - M[2, 0]) / s,
+                (M[0, 1] + M[1, 0]) / s,
+                0.25 * s,
+                (M[1, 2] + M[2, 1]) / s,
+            ]
         else:
             s = 2.0 * np.sqrt(1.0 + 2.0 * M[2, 2] - tr)
-            q = [(M[1, 0] - M[0, 1]) / s, (M[0, 2] + M[2, 0]) / s, (M[1, 2] + M[2, 1]) / s, 0.25 * s]
+            q = [
+                (M[1, 0] - M[0, 1]) / s,
+                (M[0, 2] + M[2, 0]) / s,
+                (M[1, 2] + M[2, 1]) / s,
+                0.25 * s,
+            ]
         out[i] = q
     return quat_normalize(out.reshape(C.shape[:-2] + (4,)))
 
