@@ -8,13 +8,24 @@ report (``sensors``, ``advisories``).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from navhealth import ALGORITHM_VERSION, __version__
-from navhealth.diagnostics.channels import GAMMA2, channel_statistics, eta2
+from navhealth.diagnostics.channels import BETA_GROSS, GAMMA2, channel_statistics, eta2
+from navhealth.diagnostics.decision import (
+    UnitDecision,
+    advisories,
+    aiding_decisions,
+    channel_state,
+    refine_onsets,
+    sensor_decisions,
+)
+from navhealth.diagnostics.sensors import SensorSeries, sensor_series
+from navhealth.diagnostics.tolerances import tolerances_for
 from navhealth.estimation import (
     CHANNELS,
     FilterOptions,
@@ -51,6 +62,8 @@ class Report:
     sensors: dict[str, Any]
     glitches: list[dict[str, Any]]
     options: CycleOptions
+    advisories: list[dict[str, Any]] = field(default_factory=list)
+    tolerances: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """The ``navhealth.report/1`` document (../shared/DESIGN.md section 6)."""
@@ -67,12 +80,15 @@ class Report:
                 "channels": self.channels,
                 "sensors": self.sensors,
                 "glitches": self.glitches,
-                "advisories": [],
+                "advisories": self.advisories,
+                "summary": self.summary(),
                 "tolerances": {
                     "gamma2": GAMMA2,
                     "eta2_N": eta2(self.options.window, self.options.tolerance_rule),
                     "N": self.options.window,
                     "rule": self.options.tolerance_rule,
+                    "beta_gross": BETA_GROSS,
+                    "sensors": self.tolerances,
                 },
                 "model_used": self.model.to_dict(),
                 "options": {
@@ -86,12 +102,33 @@ class Report:
             }
         )
 
+    def summary(self) -> dict[str, Any]:
+        """Flight-level summary: the worst state and the units that are not serviceable."""
+        states = {k: v["state"] for k, v in self.sensors.items()}
+        worst = max(states.values(), key=lambda st: ("serviceable", "degraded", "failed").index(st))
+        return {
+            "state": worst,
+            "failed": sorted(k for k, v in states.items() if v == "failed"),
+            "degraded": sorted(k for k, v in states.items() if v == "degraded"),
+            "glitches": len(self.glitches),
+        }
+
     def trajectory_rows(self) -> tuple[list[str], np.ndarray]:
         """Smoothed and filtered solution per GNSS epoch (DESIGN section 7 ``--trajectory``)."""
         rec, sm = self.record, self.smoothed
         sel = np.isfinite(rec.t_meas[:, 0])
-        cols = ["t", "lat_deg", "lon_deg", "alt_m", "vn", "ve", "vd", "roll_deg", "pitch_deg",
-                "heading_deg"]  # fmt: skip
+        cols = [
+            "t",
+            "lat_deg",
+            "lon_deg",
+            "alt_m",
+            "vn",
+            "ve",
+            "vd",
+            "roll_deg",
+            "pitch_deg",
+            "heading_deg",
+        ]
 
         def block(nav: np.ndarray) -> np.ndarray:
             eul = np.degrees(quat_to_euler(nav[:, 6:10]))
@@ -104,23 +141,69 @@ class Report:
         return cols + [c + "_f" for c in cols[1:]], data
 
 
-def _sensor_summary(rec: ForwardRecord, sm: SmoothedFlight) -> dict[str, Any]:
-    out: dict[str, Any] = {}
+def _sensor_entry(
+    ser: SensorSeries, dec: UnitDecision, tol: dict[str, float], bias_mean: float
+) -> dict[str, Any]:
+    return {
+        "state": dec.state,
+        "beta_S_max": ser.beta_s_max,
+        "F_S_max": ser.F_s_max,
+        "first_violation_s": dec.first_violation_s,
+        "bias_mean": bias_mean,
+        "testable_fraction": ser.testable_fraction,
+        "exceedance_s": dec.exceedance,
+        "affected_by": dec.affected_by,
+        "ambiguous": dec.ambiguous,
+        "tolerances": {"F_S_failed": tol["failed"], "F_S_degraded": tol["degraded"]},
+        "evidence": dec.evidence,
+    }
+
+
+def identify_sensors(
+    log: FlightLog,
+    rec: ForwardRecord,
+    sm: SmoothedFlight,
+    decisions: dict[str, UnitDecision],
+    model: SensorModel,
+) -> dict[str, tuple[dict[str, Any] | None, dict[str, Any] | None, str | None]]:
+    """Gauss-Markov identification of each sensor from its smoothed estimate (ALGORITHMS 6.2).
+
+    Uses the stretch where the state is observable (smoothed variance at most a quarter of the
+    prior) and not diagnosed failed. Returns per sensor the report's ``identified`` block (or
+    None), the ACF summary for pooling over flights, and the reason when not identified.
+    """
+    from navhealth.identification import identify
+
+    dt = float(np.median(np.diff(rec.t))) if rec.n_epochs > 1 else rec.options.filter_dt
+    out: dict[str, tuple[dict[str, Any] | None, dict[str, Any] | None, str | None]] = {}
     for s, name in enumerate(SENSORS):
+        axis = model.axis(name)
         k = 9 + s
-        bs = sm.beta_s[:, k]
-        fin = np.isfinite(bs)
-        out[name] = {
-            "bias_mean": float(np.mean(sm.est[:, s])),
-            "beta_S_max": float(np.max(bs[fin])) if fin.any() else None,
-            "beta_S_mean": float(np.mean(bs[fin])) if fin.any() else None,
-            "testable_fraction": float(np.mean(sm.testable[:, k])),
-        }
+        mask = sm.P_smooth_diag[:, k] <= 0.25 * axis.bias_sigma**2
+        dec = decisions[name]
+        if dec.state == "failed" and dec.first_violation_s is not None:
+            mask &= rec.t < dec.first_violation_s
+        smoothing_var = float(np.mean(sm.P_smooth_diag[mask, k])) if mask.any() else 0.0
+        ident, acf = identify(
+            sm.est[:, s], dt, tau_prior_s=axis.tau_s, mask=mask, smoothing_var=smoothing_var
+        )
+        out[name] = (ident.to_json(), acf.to_json() if acf is not None else None, ident.reason)
     return out
 
 
+Progress = Callable[[str, float], None]
+
+
+def _no_progress(stage: str, fraction: float) -> None:
+    return None
+
+
 def analyze_flight(
-    log: FlightLog, model: SensorModel, options: CycleOptions | None = None
+    log: FlightLog,
+    model: SensorModel,
+    options: CycleOptions | None = None,
+    *,
+    progress: Progress = _no_progress,
 ) -> Report:
     """Run the unified cycle on one validated flight log.
 
@@ -132,33 +215,86 @@ def analyze_flight(
         Sensor model the filter assumes.
     options : CycleOptions, optional
         Filter and diagnosis settings.
+    progress : callable, optional
+        ``progress(stage, fraction)`` is called as the cycle advances (fraction in 0..1 of the
+        whole cycle; stages ``forward``, ``smoothing``, ``diagnosis``, ``done``).
 
     Returns
     -------
     Report
     """
     options = options or CycleOptions()
+    progress("forward", 0.0)
     rec = run_forward(log, model, options.filter)
+    progress("smoothing", 0.4)
     sm = smooth(rec)
+    progress("diagnosis", 0.8)
     channels: dict[str, Any] = {}
     glitches: list[dict[str, Any]] = []
+    channel_states: dict[str, Any] = {}
+    hours = log.duration_s / 3600.0
     for j, name in enumerate(CHANNELS):
         st = channel_statistics(
             rec.t, rec.beta[:, j], N=options.window, rule=options.tolerance_rule
         )
         if st is None:
             continue
-        channels[name] = st.to_json()
+        state, onset, evidence = channel_state(
+            rec.beta[:, j],
+            rec.t,
+            n_glitches=len(st.glitches),
+            hours=hours,
+            rule=options.tolerance_rule,
+        )
+        channel_states[name] = (state, onset, evidence)
+        channels[name] = dict(st.to_json(), state=state, first_violation_s=onset)
         glitches += [dict(g, channel=name) for g in st.glitches]
     glitches.sort(key=lambda g: g["t_s"])
+
+    # backward per-sensor statistics and decisions
+    tolerances = tolerances_for(model)
+    window_s, step_s = tolerances["window_s"], tolerances["step_s"]
+    series = {
+        name: sensor_series(sm.t, sm.beta_s[:, 9 + s], window_s=window_s, step_s=step_s)
+        for s, name in enumerate(SENSORS)
+    }
+    thresholds = {k: tolerances["sensors"][k] for k in SENSORS}
+    decisions = sensor_decisions(series, thresholds, step_s=step_s)
+    refine_onsets(decisions, channel_states, window_s=window_s)
+    units = aiding_decisions(channel_states, decisions)
+    sensors: dict[str, Any] = {
+        name: _sensor_entry(
+            series[name], decisions[name], thresholds[name], float(np.mean(sm.est[:, s]))
+        )
+        for s, name in enumerate(SENSORS)
+    }
+    for name, dec in units.items():
+        sensors[name] = {
+            "state": dec.state,
+            "first_violation_s": dec.first_violation_s,
+            "evidence": dec.evidence,
+        }
+    progress("identification", 0.9)
+    identified = identify_sensors(log, rec, sm, decisions, model)
+    for name, (ident, acf, reason) in identified.items():
+        sensors[name]["identified"] = ident
+        if reason:
+            sensors[name]["identified_reason"] = reason
+        if acf is not None:
+            sensors[name]["acf"] = acf
+    m = log.manifest
+    advice = advisories({**decisions, **units}, imu_serial=m.imu_serial, gnss_serial=m.gnss_serial)
+    progress("done", 1.0)
     return Report(
         log=log,
         model=model,
         record=rec,
         smoothed=sm,
         channels=channels,
-        sensors=_sensor_summary(rec, sm),
+        sensors=sensors,
         glitches=glitches,
+        advisories=advice,
+        tolerances=tolerances,
         options=options,
     )
 

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.stats import chi2
 
 from navhealth.flightlog.log import FlightLog
 from navhealth.kinematics.rotations import dcm_to_quat, euler_to_quat
@@ -64,6 +65,8 @@ class FilterOptions:
         Prior inflation (ALGORITHMS 5.3) while a channel's window F exceeds eta^2_N.
     window : int
         Window N of the adaptive trigger.
+    adaptive_trigger : float, optional
+        Sliding-window F above which prior inflation is allowed (see ``eta2``).
     scale_factors : bool
         Augment accelerometer and gyro scale-factor states (21 states).
     baro : bool or None
@@ -78,8 +81,9 @@ class FilterOptions:
     filter_dt: float = 0.1
     robust: str = "huber"
     huber_c: float = math.sqrt(GAMMA2)
-    adaptive: bool = False
+    adaptive: bool = True
     window: int = 30
+    adaptive_trigger: float | None = None
     scale_factors: bool = False
     baro: bool | None = False
     checkpoint: int = 50
@@ -100,8 +104,17 @@ class FilterOptions:
 
     @property
     def eta2(self) -> float:
-        """Window tolerance eta^2_N = 1 + 3 sqrt(2 / N) (ALGORITHMS 4)."""
-        return 1.0 + 3.0 * math.sqrt(2.0 / self.window)
+        """Window level of F that switches prior inflation on.
+
+        ``adaptive_trigger`` when given, else the exact chi2(N)/N quantile at 1e-6: the
+        paper's eta^2_N = 1 + 3 sqrt(2/N) is exceeded by a sliding window several times per
+        healthy flight-hour, and each inflation of the whole prior lets one noisy sample move
+        the bias estimates far (measured: 0.16 m/s^2 on a healthy flight). At 1e-6 the
+        inflation answers model inadequacy (a large unmodelled fault), not noise.
+        """
+        if self.adaptive_trigger is not None:
+            return self.adaptive_trigger
+        return float(chi2.isf(1e-6, self.window) / self.window)
 
 
 @dataclass

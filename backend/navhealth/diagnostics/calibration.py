@@ -1,0 +1,145 @@
+"""Monte-Carlo calibration of the per-sensor F_S thresholds under a false-alarm budget.
+
+ALGORITHMS 7: on healthy flights flown with a correct model, P(a unit is ``failed``) <= 1e-3
+and P(``degraded``) <= 1e-2 per flight-hour. The law of max F_S is not known in closed form
+(smoother residuals are autocorrelated), so :func:`calibrate` simulates healthy one-hour flights
+of the given profile and model, takes each flight-hour's maximum F_S per sensor, fits a Gumbel
+distribution to those maxima, and sets each threshold at the (1 - budget) quantile. The
+result is stored with the sensor model (``tolerances``) and reported with each analysis.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from scipy.stats import gumbel_r
+
+from navhealth import __version__
+from navhealth.estimation import FilterOptions, run_forward, smooth
+from navhealth.sensor_model import SENSORS, SensorModel
+from navhealth.simulation import simulate_flight
+
+from .sensors import STEP_S, WINDOW_S, sensor_series
+
+#: default false-alarm budgets per unit and flight-hour
+BUDGET_FAILED = 1e-3
+BUDGET_DEGRADED = 1e-2
+#: seeds of the calibration flights start here; tests and validations use seeds below 10000
+CALIBRATION_SEED0 = 900_000
+
+
+def flight_maxima(
+    model: SensorModel,
+    seeds: Sequence[int],
+    *,
+    duration_s: float = 3600.0,
+    options: FilterOptions | None = None,
+    window_s: float = WINDOW_S,
+    step_s: float = STEP_S,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, list[float]]:
+    """Maximum F_S per sensor of healthy simulated flights (truth model = filter model)."""
+    out: dict[str, list[float]] = {s: [] for s in SENSORS}
+    for n, seed in enumerate(seeds):
+        log = simulate_flight(duration_s=duration_s, seed=int(seed), true_model=model)
+        sm = smooth(run_forward(log, model, options))
+        for s, name in enumerate(SENSORS):
+            ser = sensor_series(sm.t, sm.beta_s[:, 9 + s], window_s=window_s, step_s=step_s)
+            out[name].append(ser.F_s_max if ser.F_s_max is not None else math.nan)
+        if progress:
+            progress(n + 1, len(seeds))
+    return out
+
+
+def thresholds_from_maxima(
+    maxima: dict[str, Sequence[float]],
+    *,
+    hours_per_flight: float = 1.0,
+    budget_failed: float = BUDGET_FAILED,
+    budget_degraded: float = BUDGET_DEGRADED,
+) -> dict[str, dict[str, Any]]:
+    """Gumbel-fit thresholds per sensor from per-flight maxima of F_S.
+
+    The maxima of flights of ``hours_per_flight`` hours are fitted; a per-hour budget p maps
+    to the per-flight exceedance probability ``1 - (1 - p)^hours``.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for name, values in maxima.items():
+        v = np.asarray(values, dtype=float)
+        v = v[np.isfinite(v)]
+        if len(v) < 10:
+            raise ValueError(f"{name}: {len(v)} usable flight maxima; calibration needs >= 10")
+        loc, scale = gumbel_r.fit(v)
+        p_f = 1.0 - (1.0 - budget_failed) ** hours_per_flight
+        p_d = 1.0 - (1.0 - budget_degraded) ** hours_per_flight
+        out[name] = {
+            "failed": float(gumbel_r.isf(p_f, loc, scale)),
+            "degraded": float(gumbel_r.isf(p_d, loc, scale)),
+            "gumbel_loc": float(loc),
+            "gumbel_scale": float(scale),
+            "max_observed": float(v.max()),
+            "median_observed": float(np.median(v)),
+        }
+    return out
+
+
+def calibrate(
+    model: SensorModel,
+    *,
+    flight_hours: int = 50,
+    seed0: int = CALIBRATION_SEED0,
+    options: FilterOptions | None = None,
+    window_s: float = WINDOW_S,
+    step_s: float = STEP_S,
+    budget_failed: float = BUDGET_FAILED,
+    budget_degraded: float = BUDGET_DEGRADED,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Derive the per-sensor F_S thresholds for ``model`` on the 1 h maneuvering profile.
+
+    Parameters
+    ----------
+    model : SensorModel
+        The model both simulated (as truth) and assumed by the filter.
+    flight_hours : int
+        Number of healthy one-hour flights (>= 50 recommended).
+    seed0 : int
+        First seed; seeds ``seed0 .. seed0 + flight_hours - 1`` are used (keep them disjoint
+        from any test's).
+
+    Returns
+    -------
+    dict
+        The ``tolerances`` block of a sensor model: window, step, budgets, thresholds per
+        sensor and how they were calibrated.
+    """
+    if flight_hours < 10:
+        raise ValueError("calibration needs at least 10 flight-hours")
+    t0 = time.perf_counter()
+    seeds = range(seed0, seed0 + flight_hours)
+    maxima = flight_maxima(
+        model, seeds, duration_s=3600.0, options=options, window_s=window_s, step_s=step_s,
+        progress=progress,
+    )  # fmt: skip
+    sensors = thresholds_from_maxima(
+        maxima, budget_failed=budget_failed, budget_degraded=budget_degraded
+    )
+    return {
+        "statistic": "F_S_max",
+        "window_s": window_s,
+        "step_s": step_s,
+        "budget_per_flight_hour": {"failed": budget_failed, "degraded": budget_degraded},
+        "sensors": sensors,
+        "calibration": {
+            "method": "Gumbel fit to per-flight-hour maxima of F_S on healthy simulated flights",
+            "profile": "reference_flight 1 h maneuvering, 100 Hz IMU, 10 Hz GNSS",
+            "flight_hours": flight_hours,
+            "seeds": [seed0, seed0 + flight_hours - 1],
+            "navhealth": __version__,
+            "seconds": round(time.perf_counter() - t0, 1),
+        },
+    }

@@ -1,0 +1,268 @@
+"""Flight-level decisions per unit and the maintenance advisories (ALGORITHMS 7).
+
+Forward channels use the analytic laws of white innovations (non-overlapping windows,
+consecutive-window persistence); sensors use the Monte-Carlo thresholds of their F_S maximum.
+Isolation follows the combined criterion: one sensor out of tolerance -> that sensor; several
+-> the one with the largest and most persistent exceedance, the others ``affected_by`` it,
+``ambiguous`` when the runner-up is within a factor 1.5; forward channels failed with no
+sensor out of tolerance -> the aiding source (GNSS, or baro for ``baro_alt``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .channels import eta2, window_means
+from .sensors import SensorSeries, onset_time
+
+STATES = ("serviceable", "degraded", "failed")
+#: the runner-up within this factor of the primary's exceedance makes the isolation ambiguous
+AMBIGUITY_FACTOR = 1.5
+
+_SENSOR_WORDS = {
+    "accel": ("accelerometer", "Accelerometer"),
+    "gyro": ("gyro", "Gyro"),
+}
+
+
+@dataclass
+class UnitDecision:
+    """State of one unit (sensor axis, GNSS, baro) with its evidence."""
+
+    unit: str
+    state: str = "serviceable"
+    first_violation_s: float | None = None
+    affected_by: str | None = None
+    ambiguous: bool = False
+    exceedance: float = 0.0  #: integrated ratio-to-threshold excess [s]
+    evidence: list[dict[str, Any]] = field(default_factory=list)
+
+
+def _worst(a: str, b: str) -> str:
+    return a if STATES.index(a) >= STATES.index(b) else b
+
+
+def channel_state(
+    beta: np.ndarray,
+    t: np.ndarray,
+    *,
+    n_glitches: int,
+    hours: float,
+    rule: str = "3sigma",
+    N: int = 30,
+    k_failed: int = 4,
+    k_degraded: int = 3,
+) -> tuple[str, float | None, list[dict[str, Any]]]:
+    """Flight-level state of one forward channel, its onset and the evidence.
+
+    Non-overlapping windows of N updates; under H0 each window's F exceeds eta^2_N with
+    probability p (5.6e-3 at N = 30) independently, so a run of k windows above it occurs
+    about ``n_windows p^k`` times per hour. The unit budgets (ALGORITHMS 7) hold for the
+    GNSS unit's six channels together: ``failed`` needs k_failed = 4 consecutive windows
+    (1.2e-6 per channel-hour at 10 Hz), ``degraded`` k_degraded = 3 (2.1e-4 per channel-hour,
+    1.3e-3 per unit-hour), or more glitches than chance allows (Poisson mean 3.6e-3 per
+    channel-hour: more than 2 + hours).
+    """
+    ok = np.isfinite(beta)
+    b, tb = beta[ok], t[ok]
+    evidence: list[dict[str, Any]] = []
+    state, onset = "serviceable", None
+    for level, k in (("failed", k_failed), ("degraded", k_degraded)):
+        F = window_means(b, N)
+        tol = eta2(N, rule)
+        over = F > tol
+        run = 0
+        for w, o in enumerate(over):
+            run = run + 1 if o else 0
+            if run >= k:
+                start = w - k + 1
+                onset = float(tb[start * N])
+                evidence.append(
+                    {
+                        "statistic": f"F(N={N})",
+                        "value": float(F[start : w + 1].max()),
+                        "tolerance": tol,
+                        "t_s": onset,
+                        "windows": k,
+                    }
+                )
+                state = level
+                break
+        if state != "serviceable":
+            break
+    if n_glitches > 2 + hours and state == "serviceable":
+        state = "degraded"
+        evidence.append({"statistic": "glitches", "value": n_glitches, "tolerance": 2 + hours})
+    return state, onset, evidence
+
+
+def _exceedance(series: SensorSeries, thr: float, step_s: float) -> float:
+    F = series.F_s
+    fin = np.isfinite(F)
+    return float(np.sum(np.maximum(F[fin] / thr - 1.0, 0.0)) * step_s)
+
+
+def sensor_decisions(
+    series: dict[str, SensorSeries],
+    thresholds: dict[str, dict[str, float]],
+    *,
+    step_s: float,
+) -> dict[str, UnitDecision]:
+    """Per-sensor states from F_S against calibrated thresholds, with isolation."""
+    out: dict[str, UnitDecision] = {}
+    for name, ser in series.items():
+        thr = thresholds[name]
+        dec = UnitDecision(unit=name)
+        F = ser.F_s
+        fin = np.isfinite(F)
+        for level in ("failed", "degraded"):
+            over = fin & (F > thr[level])
+            if over.any():
+                i = int(np.argmax(over))
+                dec.state = level
+                dec.first_violation_s = onset_time(
+                    ser, float(ser.t_grid[i]), allowance=0.5 * (1.0 + thr[level])
+                )
+                dec.exceedance = _exceedance(ser, thr[level], step_s)
+                dec.evidence.append(
+                    {
+                        "statistic": "F_S",
+                        "value": float(np.nanmax(F)),
+                        "tolerance": thr[level],
+                        "t_s": float(ser.t_grid[i]),
+                        "level": level,
+                    }
+                )
+                break
+        out[name] = dec
+    hit = [d for d in out.values() if d.state != "serviceable"]
+    if len(hit) >= 2:
+        # the worst state first, then the largest and most persistent exceedance
+        hit.sort(key=lambda d: (STATES.index(d.state), d.exceedance), reverse=True)
+        primary, runner = hit[0], hit[1]
+        if (
+            runner.state == primary.state
+            and runner.exceedance * AMBIGUITY_FACTOR >= primary.exceedance
+        ):
+            primary.ambiguous = runner.ambiguous = True
+        for d in hit[1:]:
+            d.affected_by = primary.unit
+            d.evidence.append(
+                {
+                    "note": f"explained by {primary.unit} (smeared through coupling)",
+                    "state": d.state,
+                }
+            )
+            d.state = "serviceable"
+    return out
+
+
+def refine_onsets(
+    sensors: dict[str, UnitDecision],
+    channel_states: dict[str, tuple[str, float | None, list[dict[str, Any]]]],
+    *,
+    window_s: float,
+) -> None:
+    """Use the forward channels' onsets to date a sensor's violation (combined criterion).
+
+    Smoother residuals see a fault before it happens (d_i uses future data), so the backward
+    onset can precede the true one by a fraction of the residual correlation time. Forward
+    innovations are causal: when a forward channel went out of tolerance within a window of
+    the sensor's backward onset, the earliest such forward onset dates the violation.
+    """
+    onsets = [o for st, o, _ in channel_states.values() if st != "serviceable" and o is not None]
+    for d in sensors.values():
+        if d.state == "serviceable" or d.first_violation_s is None or d.affected_by:
+            continue
+        near = [
+            o
+            for o in onsets
+            if d.first_violation_s - window_s <= o <= d.first_violation_s + 2 * window_s
+        ]
+        if near:
+            d.evidence.append(
+                {
+                    "note": "onset dated by the forward channels",
+                    "backward_onset_s": d.first_violation_s,
+                }
+            )
+            d.first_violation_s = min(near)
+
+
+def aiding_decisions(
+    channel_states: dict[str, tuple[str, float | None, list[dict[str, Any]]]],
+    sensors: dict[str, UnitDecision],
+) -> dict[str, UnitDecision]:
+    """GNSS and baro unit states from their channels, unless a sensor explains them."""
+    imu_failed = any(d.state == "failed" for d in sensors.values())
+    units: dict[str, UnitDecision] = {}
+    for ch, (state, onset, evidence) in channel_states.items():
+        unit = "baro" if ch == "baro_alt" else "gnss"
+        dec = units.setdefault(unit, UnitDecision(unit=unit))
+        by_glitches = any(e.get("statistic") == "glitches" for e in evidence)
+        if state != "serviceable" and imu_failed and not by_glitches:
+            # an IMU failure shows in the velocity channels: not the aiding source's fault
+            dec.evidence.append({"channel": ch, "note": "explained by an IMU sensor failure"})
+            state = "serviceable"
+        if STATES.index(state) > STATES.index(dec.state):
+            dec.first_violation_s = onset
+        elif state == dec.state and onset is not None and dec.first_violation_s is not None:
+            dec.first_violation_s = min(dec.first_violation_s, onset)
+        dec.state = _worst(dec.state, state)
+        dec.evidence += [dict(e, channel=ch) for e in evidence]
+    return units
+
+
+def advisories(
+    decisions: dict[str, UnitDecision], *, imu_serial: str | None, gnss_serial: str | None
+) -> list[dict[str, Any]]:
+    """Plain-language maintenance advisories for every unit not serviceable."""
+    out: list[dict[str, Any]] = []
+    for name, d in decisions.items():
+        if d.state == "serviceable":
+            continue
+        when = f" from t = {d.first_violation_s:.0f} s" if d.first_violation_s is not None else ""
+        ev = d.evidence[0] if d.evidence else {}
+        stat = ""
+        if "value" in ev and "tolerance" in ev:
+            stat = f" ({ev['statistic']} {ev['value']:.3g} > {ev['tolerance']:.3g})"
+        if name in ("gnss", "baro"):
+            label = "GNSS receiver" if name == "gnss" else "Barometric altimeter"
+            serial = f" {gnss_serial}" if name == "gnss" and gnss_serial else ""
+            if d.state == "failed":
+                text = (
+                    f"{label}{serial} out of tolerance{when}{stat}: inspect the antenna, "
+                    "cabling and receiver; the INS was unaided while it was rejected."
+                )
+            else:
+                text = (
+                    f"{label}{serial} glitching or degraded{when}{stat}: check the antenna "
+                    "and RF environment; monitor on the next flights."
+                )
+        else:
+            kind, axis = name.split("_")
+            word = _SENSOR_WORDS[kind][1]
+            serial = f" of IMU {imu_serial}" if imu_serial else ""
+            amb = " Isolation is ambiguous: verify with a bench test." if d.ambiguous else ""
+            if d.state == "failed":
+                text = (
+                    f"{word} {axis.upper()}{serial} failed{when}{stat}: replace the IMU or "
+                    f"send it for repair; re-run calibration after replacement.{amb}"
+                )
+            else:
+                text = (
+                    f"{word} {axis.upper()}{serial} degraded{when}{stat}: schedule a "
+                    f"calibration check and watch its trend on the next flights.{amb}"
+                )
+        out.append(
+            {
+                "sensor": name,
+                "severity": "high" if d.state == "failed" else "medium",
+                "state": d.state,
+                "text": text,
+            }
+        )
+    return out

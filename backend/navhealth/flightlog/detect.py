@@ -1,0 +1,131 @@
+"""One entry point for every supported input format, chosen by content (not by file name).
+
+Format v1 is a ZIP whose members include ``manifest.json``. Readers for other formats (PX4
+ULog, ArduPilot DataFlash, RTKLIB ``.pos`` + IMU CSV, KF-GINS text) register a sniffer and a
+reader in :data:`READERS`; :func:`read_any` tries them in order.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import BinaryIO
+
+from .errors import FlightLogError, Problem
+from .limits import DEFAULT_LIMITS, Limits
+from .log import FlightLog
+from .reader import read_flightlog
+
+#: (name, sniff(head_bytes, path) -> bool, read(path_or_bytes, limits) -> FlightLog)
+Sniffer = Callable[[bytes, Path | None], bool]
+Reader = Callable[[Path | bytes, Limits], FlightLog]
+
+
+def _is_v1(head: bytes, path: Path | None) -> bool:
+    if not head.startswith(b"PK"):
+        return False
+    try:
+        src: Path | BinaryIO = path if path is not None else io.BytesIO(head)
+        with zipfile.ZipFile(src) as zf:
+            return "manifest.json" in zf.namelist()
+    except (zipfile.BadZipFile, OSError):
+        return True  # a broken ZIP is reported by the v1 reader, with its reason
+
+
+def _read_v1(source: Path | bytes, limits: Limits) -> FlightLog:
+    return read_flightlog(source, limits=limits)
+
+
+READERS: list[tuple[str, Sniffer, Reader]] = [("navhealth.flightlog/1", _is_v1, _read_v1)]
+
+
+def _register_foreign() -> None:
+    from .readers import ENTRIES
+
+    READERS.extend(ENTRIES)
+
+
+_register_foreign()
+
+
+def detect_format(source: str | Path | bytes) -> str | None:
+    """Name of the format of ``source`` (by content), or None when no reader recognises it."""
+    path, head = _head(source)
+    for name, sniff, _ in READERS:
+        if sniff(head, path):
+            return name
+    return None
+
+
+def _head(source: str | Path | bytes) -> tuple[Path | None, bytes]:
+    if isinstance(source, bytes):
+        return None, source
+    path = Path(source)
+    with path.open("rb") as f:
+        return path, f.read(1 << 16) if path.stat().st_size > (1 << 20) else f.read()
+
+
+def read_any(
+    source: str | Path | bytes,
+    *,
+    tail: str | None = None,
+    flight_id: str | None = None,
+    start_utc: str | None = None,
+    limits: Limits = DEFAULT_LIMITS,
+) -> FlightLog:
+    """Read a flight log of any supported format, detected by content.
+
+    Parameters
+    ----------
+    source : path or bytes
+        The uploaded file.
+    tail, flight_id, start_utc : str, optional
+        Values for formats that lack them (they never override what a v1 manifest says;
+        a conflicting value is an error).
+
+    Raises
+    ------
+    FlightLogError
+        When the format is not recognised or the log is invalid (every problem listed).
+    """
+    path, head = _head(source)
+    data: Path | bytes = path if path is not None else head
+    for _name, sniff, read in READERS:
+        if sniff(head, path):
+            log = read(data, limits)
+            return _apply_overrides(log, tail=tail, flight_id=flight_id, start_utc=start_utc)
+    raise FlightLogError(
+        [
+            Problem(
+                None,
+                None,
+                None,
+                "unrecognised file format: expected a NavHealth flight log v1 (ZIP with "
+                "manifest.json)" + "".join(f", {n}" for n, _, _ in READERS[1:]),
+            )
+        ]
+    )
+
+
+def _apply_overrides(log: FlightLog, **given: str | None) -> FlightLog:
+    m = log.manifest
+    changes: dict[str, str] = {}
+    problems = []
+    for key, value in given.items():
+        if value is None:
+            continue
+        current = getattr(m, key)
+        if current and current != value and not m.extra.get(f"{key}_defaulted"):
+            problems.append(
+                Problem("manifest.json", None, key, f"is {current!r} but the upload says {value!r}")
+            )
+        else:
+            changes[key] = value
+    if problems:
+        raise FlightLogError(problems)
+    if not changes:
+        return log
+    return dataclasses.replace(log, manifest=dataclasses.replace(m, **changes))
