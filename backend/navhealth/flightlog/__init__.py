@@ -4,6 +4,8 @@ A v1 log is a ZIP of ``manifest.json``, ``imu.csv``, ``gnss.csv`` and optionally
 and ``truth.csv``. :func:`read_flightlog` validates everything and returns a
 :class:`FlightLog` or raises one :class:`FlightLogError` listing every :class:`Problem` with
 its member, line and column; :func:`write_flightlog` writes a log whose read-back is exact.
+:func:`read_any` recognises other formats (KF-GINS, ULog, DataFlash, RTKLIB sets) and maps
+them onto the same :class:`FlightLog`.
 """
 
 from .detect import READERS, detect_format, read_any

@@ -1,0 +1,238 @@
+"""CSV members of format v1: a fast vectorised parser with a precise slow fallback (private).
+
+The fast path hands the whole member to numpy's C CSV parser (``np.loadtxt``), which is
+correctly rounded, checks that every row has the header's number of fields and takes about
+0.2 us per value. Only when it refuses the member does the slow path walk the lines in Python
+to name every bad line and cell (capped per check).
+"""
+
+from __future__ import annotations
+
+import io
+import warnings
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._collect import Collector
+
+FloatArray = NDArray[np.float64]
+_BOM = b"\xef\xbb\xbf"
+
+
+class Table(NamedTuple):
+    """Parsed CSV member: columns by name, the file line of each row, cells already reported."""
+
+    columns: dict[str, FloatArray]
+    lines: NDArray[np.int64]
+    reported: dict[str, NDArray[np.bool_]]
+
+    @property
+    def nrows(self) -> int:
+        return int(self.lines.size)
+
+
+def _cell_text(cell: bytes) -> str:
+    text = cell.decode("utf-8", errors="replace").strip()
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _check_header(
+    member: str,
+    names: list[str],
+    required: Sequence[str],
+    groups: Sequence[Sequence[str]],
+    out: Collector,
+) -> set[str]:
+    """Header problems; returns the names usable as columns (known and unique)."""
+    known = list(required) + [c for g in groups for c in g]
+    seen: dict[str, int] = {}
+    for name in names:
+        seen[name] = seen.get(name, 0) + 1
+    usable = set()
+    for name, count in seen.items():
+        if name == "":
+            out.add(member, "empty column name in the header", line=1)
+        elif count > 1:
+            out.add(member, f"duplicate column (appears {count} times)", line=1, column=name)
+        elif name not in known:
+            out.add(
+                member,
+                f"unexpected column (allowed: {','.join(known)})",
+                line=1,
+                column=name,
+            )
+        else:
+            usable.add(name)
+    for name in required:
+        if name not in seen:
+            out.add(member, "missing column", line=1, column=name)
+    for group in groups:
+        present = [c for c in group if c in seen]
+        if present and len(present) != len(group):
+            missing = [c for c in group if c not in seen]
+            out.add(
+                member,
+                f"optional columns {','.join(group)} come all together or not at all; "
+                f"missing {','.join(missing)}",
+                line=1,
+                column=missing[0],
+            )
+    return usable
+
+
+def _fast(data: bytes, start: int, end: int, ncols: int) -> FloatArray | None:
+    """Parse ``data[start:end]`` (whole lines, no copy) or ``None`` to ask for the slow path."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "input contained no data": handled by the caller
+            arr = np.loadtxt(
+                io.BytesIO(data),
+                dtype=np.float64,
+                delimiter=",",
+                comments=None,
+                quotechar=None,
+                ndmin=2,
+                skiprows=1,
+                max_rows=None,
+            )
+    except ValueError:
+        return None
+    expected = data.count(b"\n", start, end) + 1  # loadtxt skips blank lines: count them in
+    if arr.shape[1] != ncols or arr.shape[0] != expected:
+        return None
+    return arr
+
+
+def _slow(
+    member: str, body: bytes, ncols: int, out: Collector, names: list[str]
+) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.bool_]]:
+    """Line-by-line parse naming every bad line and cell; bad cells become NaN."""
+    raw = body.split(b"\n")
+    vals = np.full((len(raw), ncols), np.nan)
+    bad = np.zeros((len(raw), ncols), dtype=bool)
+    keep = np.ones(len(raw), dtype=bool)
+    wrong: list[tuple[int, int]] = []  # (row, fields found)
+    cells_bad: list[list[tuple[int, str]]] = [[] for _ in range(ncols)]
+    for i, line in enumerate(raw):
+        cells = line.split(b",")
+        if len(cells) != ncols:
+            keep[i] = False
+            wrong.append((i, 0 if not line.strip() else len(cells)))
+            continue
+        try:
+            if b"_" in line:
+                raise ValueError
+            vals[i] = [float(c) for c in cells]
+        except ValueError:
+            for j, c in enumerate(cells):
+                try:
+                    if b"_" in c:
+                        raise ValueError
+                    vals[i, j] = float(c)
+                except ValueError:
+                    bad[i, j] = True
+                    cells_bad[j].append((i, _cell_text(c)))
+    all_lines = np.arange(2, len(raw) + 2, dtype=np.int64)
+    if wrong:
+        rows = np.array([w[0] for w in wrong])
+        found = {w[0]: w[1] for w in wrong}
+
+        def msg(i: int) -> str:
+            n = found[i]
+            if n == 0:
+                return "empty line"
+            return f"expected {ncols} values (as in the header), found {n}"
+
+        out.add_rows(member, None, rows, all_lines, msg, "the wrong number of values")
+    for j, items in enumerate(cells_bad):
+        if not items:
+            continue
+        rows = np.array([it[0] for it in items])
+        text = dict(items)
+
+        def msg_cell(i: int, text: dict[int, str] = text) -> str:
+            return f"not a number ({text[i]!r})" if text[i] else "empty value"
+
+        out.add_rows(member, names[j], rows, all_lines, msg_cell, "values that are not numbers")
+    return vals[keep], all_lines[keep], bad[keep]
+
+
+def parse_csv(
+    member: str,
+    data: bytes,
+    required: Sequence[str],
+    groups: Sequence[Sequence[str]],
+    out: Collector,
+) -> Table | None:
+    """Parse one CSV member; problems go to ``out``; ``None`` when nothing could be read.
+
+    Non-finite values are reported here too (every column, every cell, capped).
+    """
+    if data.startswith(_BOM):
+        data = data[len(_BOM) :]
+    nl = data.find(b"\n")
+    header_b = data if nl < 0 else data[:nl]
+    try:
+        header = header_b.decode("ascii").strip("\r")
+    except UnicodeDecodeError:
+        out.add(member, "header is not ASCII text", line=1)
+        return None
+    if not header.strip():
+        out.add(member, "empty member: no header line", line=1)
+        return None
+    names = [h.strip() for h in header.split(",")]
+    usable = _check_header(member, names, required, groups, out)
+    start, end = nl + 1, len(data)
+    while end > start and data[end - 1] in b"\r\n":  # trailing line ends are allowed
+        end -= 1
+    if nl < 0 or end <= start:
+        out.add(member, "no data rows", line=2)
+        return None
+    ncols = len(names)
+    arr = _fast(data, start, end, ncols)
+    if arr is not None:
+        lines = np.arange(2, arr.shape[0] + 2, dtype=np.int64)
+        bad = np.zeros(arr.shape, dtype=bool)
+    else:
+        body = data[start:end]
+        if b"\r" in body:
+            body = body.replace(b"\r\n", b"\n")
+        arr, lines, bad = _slow(member, body, ncols, out, names)
+    columns: dict[str, FloatArray] = {}
+    reported: dict[str, NDArray[np.bool_]] = {}
+    for j, name in enumerate(names):
+        if name not in usable:
+            continue
+        col = arr[:, j]
+        nonfinite = ~np.isfinite(col) & ~bad[:, j]
+        if nonfinite.any():
+            idx = np.flatnonzero(nonfinite)
+
+            def msg(i: int, col: FloatArray = col) -> str:
+                v = float(col[i])
+                return f"not finite ({v!r})"
+
+            out.add_rows(member, name, idx, lines, msg, "non-finite values")
+        columns[name] = col
+        reported[name] = bad[:, j] | nonfinite
+    return Table(columns, lines, reported)
+
+
+def format_csv(names: Sequence[str], matrix: FloatArray) -> bytes:
+    """CSV bytes (LF line ends) with repr-exact (shortest round-trip) float formatting.
+
+    ``repr`` of a nested list formats every float with CPython's shortest round-trip repr in
+    C; the brackets and spaces are then replaced, so no Python loop runs per value.
+    """
+    matrix = np.asarray(matrix, dtype=np.float64)
+    if matrix.ndim != 2 or matrix.shape[1] != len(names):
+        raise ValueError(f"need a ({len(names)},)-column matrix, got shape {matrix.shape}")
+    head = ",".join(names) + "\n"
+    if matrix.shape[0] == 0:
+        return head.encode("ascii")
+    text = repr(matrix.tolist())
+    body = text[2:-2].replace("], [", "\n").replace(", ", ",")
+    return (head + body + "\n").encode("ascii")
