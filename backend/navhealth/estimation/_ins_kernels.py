@@ -351,6 +351,7 @@ def ins_forward(
     win = np.zeros((N_CHANNELS, max(window, 1)))
     win_n = np.zeros(N_CHANNELS, dtype=np.int64)
     win_sum = np.zeros(N_CHANNELS)
+    win_cnt = np.zeros(N_CHANNELS, dtype=np.int64)
     ig = 0
     ia = 0
     isa = ci[CI_SA]
@@ -473,16 +474,27 @@ def ins_forward(
                 nu -= h[k] * x[k]  # nu = z - h x (sequential prior of this channel)
             alpha_nom = innovation_variance(U, d, h, rnom[j])
             beta = nu * nu / alpha_nom
-            # sliding window of beta for the adaptive trigger (forward F, ALGORITHMS 5.3)
+            # Sliding window for the adaptive trigger (ALGORITHMS 5.3). Glitches must go to R,
+            # not to P: each beta enters the window clipped at gamma^2, and inflation needs
+            # at least half the window above gamma^2, which isolated outliers never reach
+            # (2.2 % under H0) while a persistent unmodelled fault does.
             adapt = False
             if ci[CI_ADAPTIVE] == 1 and window > 0:
                 slot = win_n[j] % window
                 if win_n[j] >= window:
-                    win_sum[j] -= win[j, slot]
+                    win_sum[j] -= min(win[j, slot], cf[CF_THR])
+                    if win[j, slot] > cf[CF_THR]:
+                        win_cnt[j] -= 1
                 win[j, slot] = beta
-                win_sum[j] += beta
+                win_sum[j] += min(beta, cf[CF_THR])
+                if beta > cf[CF_THR]:
+                    win_cnt[j] += 1
                 win_n[j] += 1
-                if win_n[j] >= window and win_sum[j] / window > cf[CF_ETA2]:
+                if (
+                    win_n[j] >= window
+                    and win_sum[j] / window > cf[CF_ETA2]
+                    and 2 * win_cnt[j] >= window
+                ):
                     adapt = True
             ok = scalar_update(
                 x, U, d, h, rnom[j], nu, mode, cf[CF_C], adapt, cf[CF_THR], K, stats
@@ -540,6 +552,7 @@ def ins_smooth(
     Upost = np.zeros((ckpt, n, n))
     dpost = np.zeros((ckpt, n))
     Kbuf = np.zeros((ckpt, N_CHANNELS, n))
+    Phibuf = np.zeros((ckpt, n, n))
     abuf = np.zeros((ckpt, N_CHANNELS))
     P = np.zeros((n, n))
     T = np.zeros((n, n))
@@ -556,6 +569,10 @@ def ins_smooth(
             if i > a0:
                 build_transition(rec_lin[i], ci, cf, F, Phi, G, q)
                 thornton_update(U, d, Phi, G, q, U, d)
+                Phibuf[i - a0] = Phi
+            elif i > 0:  # the checkpoint's own step is needed by the backward sweep only
+                build_transition(rec_lin[i], ci, cf, F, Phi, G, q)
+                Phibuf[0] = Phi
             for j in range(N_CHANNELS):
                 if rec_used[i, j] == 0:
                     continue
@@ -632,23 +649,23 @@ def ins_smooth(
                         Lam[r, c] += -h[r] * v[c] - v[r] * h[c] + sK * h[r] * h[c]
             if i > 0:
                 # back across the step i-1 -> i: lambda <- Phi' lambda, Lambda <- Phi' Lambda Phi
-                build_transition(rec_lin[i], ci, cf, F, Phi, G, q)
+                Ph = Phibuf[i - a0]  # a view: never written through
                 for r in range(n):
                     acc = 0.0
                     for k in range(n):
-                        acc += Phi[k, r] * lam[k]
+                        acc += Ph[k, r] * lam[k]
                     lam2[r] = acc
                 lam[:] = lam2
                 for r in range(n):  # T = Lambda Phi
                     for c in range(n):
                         acc = 0.0
                         for k in range(n):
-                            acc += Lam[r, k] * Phi[k, c]
+                            acc += Lam[r, k] * Ph[k, c]
                         T[r, c] = acc
                 for r in range(n):  # Lambda = Phi' T
                     for c in range(r, n):
                         acc = 0.0
                         for k in range(n):
-                            acc += Phi[k, r] * T[k, c]
+                            acc += Ph[k, r] * T[k, c]
                         Lam[r, c] = acc
                         Lam[c, r] = acc

@@ -104,7 +104,7 @@ class FilterOptions:
 
     @property
     def eta2(self) -> float:
-        """Window level of F that switches prior inflation on.
+        """Window level of F (each beta clipped at gamma^2) that allows prior inflation.
 
         ``adaptive_trigger`` when given, else the exact chi2(N)/N quantile at 1e-6: the
         paper's eta^2_N = 1 + 3 sqrt(2/N) is exceeded by a sliding window several times per
