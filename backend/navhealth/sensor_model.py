@@ -101,6 +101,43 @@ PRESETS: dict[str, dict[str, Any]] = {
         "gnss": {"pos_sigma_m": [1.5, 1.5, 3.0], "vel_sigma_mps": [0.05, 0.05, 0.08]},
         "baro": {"bias_sigma_m": 10.0, "noise_m": 1.0},
     },
+    # Grade presets: typical datasheet figures, not certified values (sources: docs/presets.md).
+    # consumer MEMS (MPU-6000 / ICM-20689 / BMI088 class, as in hobby autopilots, phones)
+    "mems-consumer": {
+        "schema": SCHEMA,
+        "name": "mems-consumer",
+        "accel": _triad(0.1, 100.0, 2.0e-3),  # ~10 mg residual bias, ~200 ug/rtHz
+        "gyro": _triad(5.0e-3, 100.0, 1.75e-4),  # ~0.3 deg/s residual bias, 0.01 deg/s/rtHz
+        "gnss": {"pos_sigma_m": [2.5, 2.5, 5.0], "vel_sigma_mps": [0.1, 0.1, 0.2]},
+        "baro": {"bias_sigma_m": 10.0, "noise_m": 0.5},
+    },
+    # industrial MEMS (ADIS16470 / Xsens MTi-600 class)
+    "mems-industrial": {
+        "schema": SCHEMA,
+        "name": "mems-industrial",
+        "accel": _triad(1.5e-2, 300.0, 6.2e-4),  # ~1.5 mg residual bias, VRW 0.037 m/s/rth
+        "gyro": _triad(5.0e-5, 300.0, 1.0e-4),  # ~10 deg/h bias, ARW 0.34 deg/rth
+        "gnss": {"pos_sigma_m": [1.5, 1.5, 3.0], "vel_sigma_mps": [0.05, 0.05, 0.1]},
+        "baro": {"bias_sigma_m": 10.0, "noise_m": 0.5},
+    },
+    # tactical grade (Honeywell HG1700 / Northrop Grumman LN-200 class)
+    "tactical": {
+        "schema": SCHEMA,
+        "name": "tactical",
+        "accel": _triad(1.0e-2, 3600.0, 8.3e-4),  # 1 mg bias, VRW 0.05 m/s/rth
+        "gyro": _triad(4.85e-6, 3600.0, 2.9e-5),  # 1 deg/h bias, ARW 0.1 deg/rth
+        "gnss": {"pos_sigma_m": [1.5, 1.5, 3.0], "vel_sigma_mps": [0.05, 0.05, 0.08]},
+        "baro": {"bias_sigma_m": 10.0, "noise_m": 1.0},
+    },
+    # navigation grade (Honeywell HG9900 class, ~1 nmi/h free inertial)
+    "navigation": {
+        "schema": SCHEMA,
+        "name": "navigation",
+        "accel": _triad(2.45e-4, 3600.0, 1.0e-4),  # 25 ug bias, ~10 ug/rtHz
+        "gyro": _triad(1.45e-8, 3600.0, 5.8e-7),  # 0.003 deg/h bias, ARW 0.002 deg/rth
+        "gnss": {"pos_sigma_m": [1.5, 1.5, 3.0], "vel_sigma_mps": [0.05, 0.05, 0.08]},
+        "baro": {"bias_sigma_m": 10.0, "noise_m": 1.0},
+    },
 }
 
 DEFAULT_PRESET = "mid-grade"
