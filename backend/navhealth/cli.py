@@ -87,6 +87,97 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+class _ProgressBar:
+    """A one-line progress display on stderr for long work."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+        self.t0 = time.perf_counter()
+
+    def __call__(self, stage: str, fraction: float) -> None:
+        filled = int(round(20 * fraction))
+        bar = "#" * filled + "." * (20 - filled)
+        end = "\n" if fraction >= 1.0 else ""
+        print(
+            f"\r{self.label} [{bar}] {100 * fraction:3.0f}% {stage:<15s}"
+            f"{time.perf_counter() - self.t0:6.1f} s",
+            end=end,
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _summary_table(doc: dict) -> str:
+    def num(x: float | None, fmt: str = "{:.3g}") -> str:
+        return "-" if x is None else fmt.format(x)
+
+    lines = [
+        f"{doc['tail']} {doc['flight_id']}: {doc['duration_s']:.0f} s, "
+        f"flight state {doc['summary']['state'].upper()}"
+    ]
+    lines.append(
+        f"  {'unit':<11s} {'state':<12s} {'beta_S max':>10s} {'F_S max':>8s} "
+        f"{'tol fail':>8s} {'onset s':>8s}  identified tau [95 %]"
+    )
+    for name, v in doc["sensors"].items():
+        if name in ("gnss", "baro"):
+            lines.append(
+                f"  {name:<11s} {v['state']:<12s} {'':>10s} {'':>8s} {'':>8s} "
+                f"{num(v.get('first_violation_s'), '{:.0f}'):>8s}"
+            )
+            continue
+        idf = v.get("identified")
+        if idf:
+            lo, hi = idf["tau_ci_s"]
+            tau = f"{idf['tau_s']:.0f} s [{lo:.0f}, {'inf' if hi is None else f'{hi:.0f}'}]"
+        else:
+            tau = f"- ({v.get('identified_reason', 'not identified')})"
+        note = f" (affected by {v['affected_by']})" if v.get("affected_by") else ""
+        note += " (ambiguous)" if v.get("ambiguous") else ""
+        lines.append(
+            f"  {name:<11s} {v['state']:<12s} {num(v.get('beta_S_max')):>10s} "
+            f"{num(v.get('F_S_max')):>8s} {num(v['tolerances']['F_S_failed']):>8s} "
+            f"{num(v.get('first_violation_s'), '{:.0f}'):>8s}  {tau}{note}"
+        )
+    lines.append(
+        f"  {'channel':<11s} {'state':<12s} {'beta max':>10s} {'exceed':>8s} {'F max':>8s}"
+    )
+    for name, ch in doc["channels"].items():
+        lines.append(
+            f"  {name:<11s} {ch['state']:<12s} {num(ch['beta_max']):>10s} "
+            f"{ch['beta_exceed_fraction']:8.3f} {num(ch['F_max']):>8s}"
+        )
+    lines.append(f"  glitches: {len(doc['glitches'])}")
+    for a in doc["advisories"]:
+        lines.append(f"  ADVISORY [{a['severity']}] {a['text']}")
+    return "\n".join(lines)
+
+
+def _write_plots(report, directory: str) -> list[Path]:  # noqa: ANN001
+    import plotly.io as pio
+    from plotly.offline import get_plotlyjs
+
+    from navhealth.dashboard.figures import flight_figures
+    from navhealth.series import flight_series
+
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = flight_figures(flight_series(report))
+    paths = []
+    for i, (name, fig) in enumerate(figs.items()):
+        path = out / f"{name}.html"
+        if i == 0:  # plotly.js from the installed package, beside the figures: works offline
+            (out / "plotly.min.js").write_text(get_plotlyjs(), encoding="utf-8")
+        pio.write_html(fig, path, include_plotlyjs="plotly.min.js", full_html=True)
+        paths.append(path)
+    index = out / "index.html"
+    links = "".join(f'<li><a href="{p.name}">{p.stem}</a></li>' for p in paths)
+    index.write_text(
+        f"<!doctype html><title>NavHealth figures</title><ul>{links}</ul>", encoding="utf-8"
+    )
+    return paths
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -94,16 +185,13 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
     log = _read_log(args.log)
     model = _load_model(args.model)
-    _progress(
-        f"{args.log}: {log.manifest.flight_id}, {log.duration_s:.0f} s; running the cycle ..."
-    )
-    t0 = time.perf_counter()
+    _progress(f"{args.log}: {log.manifest.flight_id}, {log.duration_s:.0f} s of data")
     try:
-        report = analyze_flight(log, model)
+        report = analyze_flight(log, model, progress=_ProgressBar("cycle"))
     except ValueError as exc:
         raise CliError(f"{args.log}: analysis failed: {exc}") from None
     doc = report.to_json()
-    _progress(f"cycle done in {time.perf_counter() - t0:.1f} s")
+    print(_summary_table(doc))
     if args.json:
         Path(args.json).write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
         print(f"report: {args.json}")
@@ -113,13 +201,89 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             args.trajectory, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g"
         )
         print(f"trajectory: {args.trajectory} ({len(data)} rows)")
-    for name, ch in doc["channels"].items():
-        print(
-            f"  {name:11s} beta_max {ch['beta_max']:9.2f}  exceed {ch['beta_exceed_fraction']:.3f}"
-            f"  F_max {ch['F_max'] or float('nan'):6.2f}  {ch['state']}"
+    if args.plots:
+        paths = _write_plots(report, args.plots)
+        print(f"figures: {len(paths)} HTML files in {args.plots}/ (open index.html)")
+    return 0
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    from navhealth import ALGORITHM_VERSION, __version__
+    from navhealth.cycle import analyze_flight
+    from navhealth.identification import AcfEstimate, iterate_tuning, pool
+    from navhealth.sensor_model import SENSORS
+
+    logs = [_read_log(p) for p in args.logs]
+    units = {lg.manifest.imu_serial or f"tail {lg.manifest.tail}" for lg in logs}
+    if len(units) > 1:
+        raise CliError(
+            "the logs come from different IMU units (" + ", ".join(sorted(units)) + "); "
+            "identify pools one unit at a time"
         )
-    if not args.json:
-        print(json.dumps(doc, allow_nan=False))
+    prior = _load_model(args.model)
+    flights = [lg.manifest.flight_id for lg in logs]
+
+    def run(model):  # noqa: ANN001, ANN202
+        acfs: dict[str, list] = {s: [] for s in SENSORS}
+        for n, lg in enumerate(logs):
+            rep = analyze_flight(lg, model, progress=_ProgressBar(f"flight {n + 1}/{len(logs)}"))
+            for s in SENSORS:
+                acf = rep.sensors[s].get("acf")
+                if acf:
+                    acfs[s].append(AcfEstimate.from_json(acf))
+        out = {}
+        for s in SENSORS:
+            if acfs[s]:
+                out[s] = pool(acfs[s], tau_prior_s=model.axis(s).tau_s)
+        return out
+
+    try:
+        tuned, history = iterate_tuning(
+            run,
+            prior,
+            flights=flights,
+            versions={"navhealth": __version__, "algorithm": ALGORITHM_VERSION},
+        )
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    Path(args.out).write_text(json.dumps(tuned.to_dict(), indent=1) + "\n", encoding="utf-8")
+    block = tuned.identified or {}
+    for s in SENSORS:
+        e = block.get(s)
+        if not e:
+            print(f"  {s:8s} not identified")
+            continue
+        ci = e.get("tau_ci_s") or [None, None]
+        tau = e.get("tau_s")
+        lo = "-" if ci[0] is None else f"{ci[0]:.0f}"
+        hi = "inf" if ci[1] is None else f"{ci[1]:.0f}"
+        print(
+            f"  {s:8s} tau {'-' if tau is None else f'{tau:.0f}'} s [{lo}, {hi}]"
+            f"  {'ADOPTED' if e.get('adopted') else 'kept prior'}: {e.get('reason', '')}"
+        )
+    print(f"tuned model ({len(history)} iteration(s), {len(logs)} flight(s)): {args.out}")
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from navhealth.diagnostics.calibration import calibrate
+
+    model = _load_model(args.model)
+    t0 = time.perf_counter()
+
+    def progress(i: int, n: int) -> None:
+        _ProgressBar("calibration")(f"{i}/{n} flight-hours", i / n)
+
+    try:
+        tol = calibrate(model, flight_hours=args.hours, seed0=args.seed0, progress=progress)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    data = model.to_dict()
+    data["tolerances"] = tol
+    Path(args.out).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    for name, thr in tol["sensors"].items():
+        print(f"  {name:8s} F_S failed > {thr['failed']:.3g}, degraded > {thr['degraded']:.3g}")
+    print(f"model with tolerances: {args.out} ({time.perf_counter() - t0:.0f} s)")
     return 0
 
 
@@ -170,8 +334,33 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--model", metavar="M", help="sensor model JSON path or preset name")
     a.add_argument("--json", metavar="OUT.json", help="write the report here")
     a.add_argument("--trajectory", metavar="OUT.csv", help="smoothed and filtered trajectory")
-    a.add_argument("--plots", metavar="DIR", help="(reserved) figures directory")
+    a.add_argument("--plots", metavar="DIR", help="write the flight's figures (HTML) here")
     a.set_defaults(func=cmd_analyze)
+
+    i = sub.add_parser(
+        "identify",
+        help="identify Gauss-Markov parameters over flights and write a tuned model",
+        description="Pool the identification over flights of one IMU unit, apply the tuning "
+        "rules (iterated) and write a complete sensor model; exit 0 even when nothing is adopted.",
+    )
+    i.add_argument("logs", metavar="LOG", nargs="+")
+    i.add_argument("--out", metavar="M.json", required=True, help="tuned model output")
+    i.add_argument("--model", metavar="PRIOR", help="prior sensor model (JSON or preset)")
+    i.set_defaults(func=cmd_identify)
+
+    c = sub.add_parser(
+        "calibrate",
+        help="calibrate the per-sensor tolerances of a model by Monte Carlo",
+        description="Simulate healthy one-hour flights with the model, fit the flight-hour "
+        "maxima of F_S, and write the model with its tolerances (false-alarm budget 1e-3 "
+        "failed, 1e-2 degraded per flight-hour).",
+    )
+    c.add_argument("--model", metavar="M", help="sensor model JSON or preset (default mid-grade)")
+    c.add_argument("--hours", type=int, default=50, help="healthy flight-hours (default 50)")
+    c.add_argument("--seed0", type=int, default=900_000, help="first seed of the flights")
+    c.add_argument("--out", metavar="M.json", required=True, help="output model with tolerances")
+    c.set_defaults(func=cmd_calibrate)
+    __import__("navhealth.cli_service").cli_service.add_commands(sub)  # service commands
     return p
 
 

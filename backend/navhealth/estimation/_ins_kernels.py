@@ -475,18 +475,18 @@ def ins_forward(
             alpha_nom = innovation_variance(U, d, h, rnom[j])
             beta = nu * nu / alpha_nom
             # Sliding window for the adaptive trigger (ALGORITHMS 5.3). Glitches must go to R,
-            # not to P: each beta enters the window clipped at gamma^2, and inflation needs
-            # at least half the window above gamma^2, which isolated outliers never reach
-            # (2.2 % under H0) while a persistent unmodelled fault does.
+            # not to P: inflation needs the window mean above the trigger AND at least half
+            # the window above gamma^2, which isolated outliers never reach (2.2 % under H0)
+            # while a persistent, diverging misfit does.
             adapt = False
             if ci[CI_ADAPTIVE] == 1 and window > 0:
                 slot = win_n[j] % window
                 if win_n[j] >= window:
-                    win_sum[j] -= min(win[j, slot], cf[CF_THR])
+                    win_sum[j] -= win[j, slot]
                     if win[j, slot] > cf[CF_THR]:
                         win_cnt[j] -= 1
                 win[j, slot] = beta
-                win_sum[j] += min(beta, cf[CF_THR])
+                win_sum[j] += beta
                 if beta > cf[CF_THR]:
                     win_cnt[j] += 1
                 win_n[j] += 1

@@ -1,0 +1,1 @@
+"""Dashboard: page routes and pure plotly figure builders."""

@@ -1,0 +1,249 @@
+"""Pure figure builders: flight series and trends -> plotly figure dicts (STYLE 10).
+
+Nothing here draws or imports plotly: a figure is ``{"data": [...], "layout": {...}}``, which
+plotly.js renders in the browser and ``plotly.io`` writes as HTML for ``analyze --plots``.
+Colours come with text (legends, state names), never colour alone.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+Figure = dict[str, Any]
+
+STATE_COLOURS = {"serviceable": "#2e7d32", "degraded": "#ef6c00", "failed": "#c62828"}
+_UNITS = {"accel": ("m/s²", 1.0), "gyro": ("°/h", 180.0 / math.pi * 3600.0)}
+
+
+def _layout(title: str, ytitle: str, **extra: Any) -> dict[str, Any]:
+    return {
+        "title": {"text": title},
+        "xaxis": {"title": {"text": "time since start [s]"}},
+        "yaxis": {"title": {"text": ytitle}},
+        "legend": {"orientation": "h"},
+        "margin": {"l": 60, "r": 20, "t": 50, "b": 50},
+        **extra,
+    }
+
+
+def _scaled(values: list[float | None], k: float) -> list[float | None]:
+    return [None if v is None else v * k for v in values]
+
+
+def _hline(y: float, name: str, colour: str, x0: float, x1: float) -> dict[str, Any]:
+    return {
+        "type": "scatter",
+        "mode": "lines",
+        "x": [x0, x1],
+        "y": [y, y],
+        "name": name,
+        "line": {"dash": "dash", "color": colour, "width": 1},
+    }
+
+
+def sensor_estimate_figure(series: dict[str, Any], sensor: str) -> Figure:
+    """Forward vs smoothed estimate of one sensor's error with +-sigma bands (paper Fig. 3)."""
+    s = series["sensors"][sensor]
+    unit, k = _UNITS[sensor.split("_")[0]]
+    t = series["t"]
+    data = []
+    for key, sig, name, colour in (
+        ("est_f", "sigma_f", "forward (filtered)", "rgb(21,101,192)"),
+        ("est_s", "sigma_s", "smoothed", "rgb(106,27,154)"),
+    ):
+        est = _scaled(s[key], k)
+        sg = _scaled(s[sig], k)
+        upper = [None if e is None or q is None else e + q for e, q in zip(est, sg, strict=True)]
+        lower = [None if e is None or q is None else e - q for e, q in zip(est, sg, strict=True)]
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "x": t,
+                "y": upper,
+                "showlegend": False,
+                "line": {"width": 0},
+                "hoverinfo": "skip",
+                "name": f"{name} +σ",
+            }
+        )
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "x": t,
+                "y": lower,
+                "fill": "tonexty",
+                "fillcolor": colour.replace("rgb", "rgba").replace(")", ",0.15)"),
+                "line": {"width": 0},
+                "hoverinfo": "skip",
+                "name": f"{name} ±σ",
+            }
+        )
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "x": t,
+                "y": est,
+                "name": name,
+                "line": {"color": colour},
+            }
+        )
+    title = f"{sensor}: error estimate ({s['state']})"
+    shapes = []
+    if s.get("first_violation_s") is not None:
+        x = s["first_violation_s"]
+        shapes.append(
+            {
+                "type": "line",
+                "x0": x,
+                "x1": x,
+                "yref": "paper",
+                "y0": 0,
+                "y1": 1,
+                "line": {"color": STATE_COLOURS["failed"], "dash": "dot"},
+            }
+        )
+    return {"data": data, "layout": _layout(title, f"error [{unit}]", shapes=shapes)}
+
+
+def sensor_statistic_figure(series: dict[str, Any], sensor: str) -> Figure:
+    """beta_S and windowed F_S of one sensor with its calibrated thresholds."""
+    s = series["sensors"][sensor]
+    thr = s["thresholds"]
+    tb, tf = s["beta_S"]["t"], s["F_S"]["t"]
+    x0 = min(tb[:1] + tf[:1], default=0.0)
+    x1 = max(tb[-1:] + tf[-1:], default=1.0)
+    data = [
+        {
+            "type": "scatter",
+            "mode": "lines",
+            "x": tb,
+            "y": s["beta_S"]["v"],
+            "name": "β_S (max per bin)",
+            "line": {"color": "#90a4ae", "width": 1},
+        },
+        {
+            "type": "scatter",
+            "mode": "lines",
+            "x": tf,
+            "y": s["F_S"]["v"],
+            "name": "F_S (window)",
+            "line": {"color": "#1565c0"},
+        },
+        _hline(
+            thr["degraded"],
+            f"degraded tolerance {thr['degraded']:.3g}",
+            STATE_COLOURS["degraded"],
+            x0,
+            x1,
+        ),
+        _hline(
+            thr["failed"], f"failed tolerance {thr['failed']:.3g}", STATE_COLOURS["failed"], x0, x1
+        ),
+    ]
+    layout = _layout(
+        f"{sensor}: backward statistics ({s['state']})",
+        "β_S, F_S",
+        yaxis={"title": {"text": "β_S, F_S (log)"}, "type": "log"},
+    )
+    return {"data": data, "layout": layout}
+
+
+def channel_statistic_figure(series: dict[str, Any], channel: str) -> Figure:
+    """beta and F of one forward channel with gamma^2, eta^2_N and the glitches (paper Fig. 4)."""
+    c = series["channels"][channel]
+    tb = c["beta"]["t"]
+    x0, x1 = (tb[0], tb[-1]) if tb else (0.0, 1.0)
+    data = [
+        {
+            "type": "scatter",
+            "mode": "lines",
+            "x": tb,
+            "y": c["beta"]["v"],
+            "name": "β (max per bin)",
+            "line": {"color": "#90a4ae", "width": 1},
+        },
+        {
+            "type": "scatter",
+            "mode": "lines+markers",
+            "x": c["F"]["t"],
+            "y": c["F"]["v"],
+            "name": f"F (N = {c['N']})",
+            "line": {"color": "#1565c0"},
+            "marker": {"size": 3},
+        },
+        _hline(c["gamma2"], f"γ² = {c['gamma2']:.3f}", STATE_COLOURS["degraded"], x0, x1),
+        _hline(c["eta2"], f"η²_N = {c['eta2']:.3f}", STATE_COLOURS["failed"], x0, x1),
+    ]
+    if c["glitches"]:
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "markers",
+                "name": "glitch (β > β_gross)",
+                "x": [g["t_s"] for g in c["glitches"]],
+                "y": [g["beta"] for g in c["glitches"]],
+                "marker": {"symbol": "x", "size": 8, "color": STATE_COLOURS["failed"]},
+            }
+        )
+    layout = _layout(
+        f"{channel}: forward statistics ({c['state']})",
+        "β, F",
+        yaxis={"title": {"text": "β, F (log)"}, "type": "log"},
+    )
+    return {"data": data, "layout": layout}
+
+
+def correlation_figure(series: dict[str, Any], sensor: str) -> Figure:
+    """Empirical, a-priori and identified correlation functions of one sensor (paper Fig. 5)."""
+    s = series["sensors"][sensor]
+    unit, k = _UNITS[sensor.split("_")[0]]
+    data: list[dict[str, Any]] = []
+    acf = s.get("acf")
+    lag_max = 3.0 * s["prior"]["tau_s"]
+    if acf:
+        lags = [m * acf["dt_s"] for m in range(len(acf["r"]))]
+        lag_max = max(lags[-1], 1.0) if lags else lag_max
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "markers",
+                "x": lags,
+                "y": [r * k * k for r in acf["r"]],
+                "name": "empirical R̂(τ)",
+            }
+        )
+    grid = [lag_max * i / 200 for i in range(201)]
+    for label, p, dash in (
+        ("a-priori model", s["prior"], "dash"),
+        ("identified", s.get("identified"), "solid"),
+    ):
+        if p and p.get("tau_s") and p.get("sigma"):
+            data.append(
+                {
+                    "type": "scatter",
+                    "mode": "lines",
+                    "x": grid,
+                    "name": f"{label}: τ = {p['tau_s']:.0f} s",
+                    "y": [(p["sigma"] * k) ** 2 * math.exp(-g / p["tau_s"]) for g in grid],
+                    "line": {"dash": dash},
+                }
+            )
+    layout = _layout(f"{sensor}: correlation function", f"R(τ) [({unit})²]")
+    layout["xaxis"] = {"title": {"text": "lag τ [s]"}}
+    return {"data": data, "layout": layout}
+
+
+def flight_figures(series: dict[str, Any]) -> dict[str, Figure]:
+    """All figures of one flight, keyed by a file-friendly name."""
+    figs: dict[str, Figure] = {}
+    for sensor in series["sensors"]:
+        figs[f"estimate_{sensor}"] = sensor_estimate_figure(series, sensor)
+        figs[f"statistics_{sensor}"] = sensor_statistic_figure(series, sensor)
+        figs[f"correlation_{sensor}"] = correlation_figure(series, sensor)
+    for channel in series["channels"]:
+        figs[f"channel_{channel}"] = channel_statistic_figure(series, channel)
+    return figs
