@@ -39,6 +39,8 @@ from navhealth.kinematics.rotations import quat_to_euler
 from navhealth.sensor_model import SENSORS, SensorModel
 
 REPORT_SCHEMA = "navhealth.report/1"
+#: a sensor state is used for identification where P_kk|E <= OBSERVABLE_RATIO * sigma_prior^2
+OBSERVABLE_RATIO = 0.5
 
 
 @dataclass
@@ -168,8 +170,11 @@ def identify_sensors(
 ) -> dict[str, tuple[dict[str, Any] | None, dict[str, Any] | None, str | None]]:
     """Gauss-Markov identification of each sensor from its smoothed estimate (ALGORITHMS 6.2).
 
-    Uses the stretch where the state is observable (smoothed variance at most a quarter of the
-    prior) and not diagnosed failed. Returns per sensor the report's ``identified`` block (or
+    Uses the stretch where the state is observable (smoothed variance at most
+    ``OBSERVABLE_RATIO`` of the prior) and not diagnosed failed. ALGORITHMS 6.2 suggests 0.25;
+    on the 1 h maneuvering profile a mid-grade horizontal gyro's smoothed variance stays near
+    0.4 sigma^2 all flight, so 0.25 would never identify a gyro; 0.5 keeps the records usable
+    and the sigma correction of step 7 (mean smoothed variance) accounts for the rest. Returns per sensor the report's ``identified`` block (or
     None), the ACF summary for pooling over flights, and the reason when not identified.
     """
     from navhealth.identification import identify
@@ -179,7 +184,7 @@ def identify_sensors(
     for s, name in enumerate(SENSORS):
         axis = model.axis(name)
         k = 9 + s
-        mask = sm.P_smooth_diag[:, k] <= 0.25 * axis.bias_sigma**2
+        mask = sm.P_smooth_diag[:, k] <= OBSERVABLE_RATIO * axis.bias_sigma**2
         dec = decisions[name]
         if dec.state == "failed" and dec.first_violation_s is not None:
             mask &= rec.t < dec.first_violation_s

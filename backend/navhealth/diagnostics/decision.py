@@ -38,6 +38,7 @@ class UnitDecision:
     affected_by: str | None = None
     ambiguous: bool = False
     exceedance: float = 0.0  #: integrated ratio-to-threshold excess [s]
+    violation_span_s: tuple[float, float] | None = None  #: the run above threshold holding the peak
     evidence: list[dict[str, Any]] = field(default_factory=list)
 
 
@@ -127,6 +128,14 @@ def sensor_decisions(
                     ser, float(ser.t_grid[i]), allowance=0.5 * (1.0 + thr[level])
                 )
                 dec.exceedance = _exceedance(ser, thr[level], step_s)
+                peak = int(np.nanargmax(np.where(fin, F, -np.inf)))
+                lo = peak
+                while lo > 0 and over[lo - 1]:
+                    lo -= 1
+                hi = peak
+                while hi + 1 < len(over) and over[hi + 1]:
+                    hi += 1
+                dec.violation_span_s = (float(ser.t_grid[lo]), float(ser.t_grid[hi]))
                 dec.evidence.append(
                     {
                         "statistic": "F_S",
@@ -168,20 +177,19 @@ def refine_onsets(
 ) -> None:
     """Use the forward channels' onsets to date a sensor's violation (combined criterion).
 
-    Smoother residuals see a fault before it happens (d_i uses future data), so the backward
-    onset can precede the true one by a fraction of the residual correlation time. Forward
-    innovations are causal: when a forward channel went out of tolerance within a window of
-    the sensor's backward onset, the earliest such forward onset dates the violation.
+    Smoother residuals see a fault before it happens (d_i uses future data): with a
+    Gauss-Markov prior of correlation time tau, a large step raises beta_S up to several tau
+    earlier, so the backward onset can precede the true one by minutes. Forward innovations
+    are causal: when a forward channel went out of tolerance inside the sensor's violation
+    span (the run above threshold holding its peak, widened by a window before it), the
+    earliest such forward onset dates the violation.
     """
     onsets = [o for st, o, _ in channel_states.values() if st != "serviceable" and o is not None]
     for d in sensors.values():
         if d.state == "serviceable" or d.first_violation_s is None or d.affected_by:
             continue
-        near = [
-            o
-            for o in onsets
-            if d.first_violation_s - window_s <= o <= d.first_violation_s + 2 * window_s
-        ]
+        lo, hi = d.violation_span_s or (d.first_violation_s, d.first_violation_s)
+        near = [o for o in onsets if lo - window_s <= o <= hi]
         if near:
             d.evidence.append(
                 {
