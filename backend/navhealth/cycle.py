@@ -24,6 +24,7 @@ from navhealth.diagnostics.decision import (
     refine_onsets,
     sensor_decisions,
 )
+from navhealth.diagnostics.isolation import likelihood_gains
 from navhealth.diagnostics.sensors import SensorSeries, sensor_series
 from navhealth.diagnostics.tolerances import tolerances_for
 from navhealth.estimation import (
@@ -174,8 +175,10 @@ def identify_sensors(
     ``OBSERVABLE_RATIO`` of the prior) and not diagnosed failed. ALGORITHMS 6.2 suggests 0.25;
     on the 1 h maneuvering profile a mid-grade horizontal gyro's smoothed variance stays near
     0.4 sigma^2 all flight, so 0.25 would never identify a gyro; 0.5 keeps the records usable
-    and the sigma correction of step 7 (mean smoothed variance) accounts for the rest. Returns per sensor the report's ``identified`` block (or
-    None), the ACF summary for pooling over flights, and the reason when not identified.
+    and the sigma correction of step 7 (mean smoothed variance) accounts for the rest.
+
+    Returns per sensor the report's ``identified`` block (or None), the ACF summary for
+    pooling over flights, and the reason when not identified.
     """
     from navhealth.identification import identify
 
@@ -264,7 +267,12 @@ def analyze_flight(
         for s, name in enumerate(SENSORS)
     }
     thresholds = {k: tolerances["sensors"][k] for k in SENSORS}
-    decisions = sensor_decisions(series, thresholds, step_s=step_s)
+    decisions = sensor_decisions(
+        series,
+        thresholds,
+        step_s=step_s,
+        rank=lambda cands: likelihood_gains(log, model, options.filter, cands),
+    )
     refine_onsets(decisions, channel_states, window_s=window_s)
     units = aiding_decisions(channel_states, decisions)
     sensors: dict[str, Any] = {

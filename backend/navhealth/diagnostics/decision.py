@@ -10,6 +10,7 @@ sensor out of tolerance -> the aiding source (GNSS, or baro for ``baro_alt``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -111,8 +112,16 @@ def sensor_decisions(
     thresholds: dict[str, dict[str, float]],
     *,
     step_s: float,
+    rank: Callable[[list[str]], dict[str, float]] | None = None,
+    ambiguous_gap: float = 5.0,
 ) -> dict[str, UnitDecision]:
-    """Per-sensor states from F_S against calibrated thresholds, with isolation."""
+    """Per-sensor states from F_S against calibrated thresholds, with isolation.
+
+    With several sensors out of tolerance, ``rank(candidates)`` (when given) scores each
+    candidate's fault hypothesis (e.g. :func:`isolation.likelihood_gains`): the best score is
+    the failed sensor, ambiguous when the runner-up is within ``ambiguous_gap``. Without it,
+    the largest and most persistent exceedance wins (ambiguous within a factor 1.5).
+    """
     out: dict[str, UnitDecision] = {}
     for name, ser in series.items():
         thr = thresholds[name]
@@ -151,12 +160,28 @@ def sensor_decisions(
     if len(hit) >= 2:
         # the worst state first, then the largest and most persistent exceedance
         hit.sort(key=lambda d: (STATES.index(d.state), d.exceedance), reverse=True)
-        primary, runner = hit[0], hit[1]
-        if (
-            runner.state == primary.state
-            and runner.exceedance * AMBIGUITY_FACTOR >= primary.exceedance
-        ):
-            primary.ambiguous = runner.ambiguous = True
+        worst = hit[0].state
+        candidates = [d for d in hit if d.state == worst][:3]
+        scores = rank([d.unit for d in candidates]) if rank and len(candidates) >= 2 else None
+        if scores:
+            candidates.sort(key=lambda d: scores[d.unit], reverse=True)
+            for d in candidates:
+                d.evidence.append(
+                    {"statistic": "fault-hypothesis log-likelihood gain", "value": scores[d.unit]}
+                )
+            primary, runner = candidates[0], candidates[1]
+            hit = candidates + [d for d in hit if d not in candidates]
+            # the primary takes the worst state (a coupled sensor may have crossed higher)
+            primary.state = worst
+            if scores[primary.unit] - scores[runner.unit] < ambiguous_gap:
+                primary.ambiguous = runner.ambiguous = True
+        else:
+            primary, runner = hit[0], hit[1]
+            if (
+                runner.state == primary.state
+                and runner.exceedance * AMBIGUITY_FACTOR >= primary.exceedance
+            ):
+                primary.ambiguous = runner.ambiguous = True
         for d in hit[1:]:
             d.affected_by = primary.unit
             d.evidence.append(

@@ -1,0 +1,107 @@
+"""The navhealth command line: exit codes, messages, outputs (run as a real subprocess)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+EXE = [sys.executable, "-m", "navhealth.cli"]
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*EXE, *args], capture_output=True, text=True, cwd=cwd, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("cli") / "f.zip"
+    r = run("simulate", str(out), "--duration", "600", "--seed", "3", "--truth",
+            "--fault", "accel_y:step:300:20sigma")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "wrote" in r.stdout and "1 fault(s)" in r.stdout
+    return out
+
+
+def test_help_on_every_command():
+    for cmd in ("", "simulate", "validate", "analyze", "identify", "calibrate"):
+        r = run(*([cmd] if cmd else []), "--help")
+        assert r.returncode == 0 and "usage" in r.stdout.lower(), (cmd, r.stderr)
+
+
+def test_validate_good_and_bad(flight, tmp_path):
+    r = run("validate", str(flight))
+    assert r.returncode == 0 and "600" in r.stdout and r.stdout.count("\n") == 1
+    bad = tmp_path / "bad.zip"
+    with zipfile.ZipFile(flight) as src, zipfile.ZipFile(bad, "w") as dst:
+        for name in src.namelist():
+            data = src.read(name)
+            if name == "imu.csv":
+                lines = data.split(b"\n")
+                lines[5] = b"abc," + lines[5].split(b",", 1)[1]
+                data = b"\n".join(lines)
+            dst.writestr(name, data)
+        dst.writestr("../evil.txt", b"x")
+    r = run("validate", str(bad))
+    assert r.returncode == 2
+    assert "imu.csv line 6" in r.stderr and "evil.txt" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = run("validate", str(tmp_path / "missing.zip"))
+    assert r.returncode == 2 and "no such file" in r.stderr
+
+
+def test_simulate_rejects_a_bad_fault(tmp_path):
+    r = run("simulate", str(tmp_path / "x.zip"), "--duration", "600", "--fault", "accel_x:boom:1:2")
+    assert r.returncode == 2 and "unknown kind 'boom'" in r.stderr
+    assert not (tmp_path / "x.zip").exists()
+
+
+def test_analyze_writes_report_trajectory_and_plots(flight, tmp_path):
+    js, tr, plots = tmp_path / "r.json", tmp_path / "t.csv", tmp_path / "figs"
+    r = run("analyze", str(flight), "--json", str(js), "--trajectory", str(tr),
+            "--plots", str(plots))  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(js.read_text())
+    assert doc["schema"] == "navhealth.report/1"
+    assert doc["sensors"]["accel_y"]["state"] == "failed"
+    assert "accel_y" in r.stdout and "failed" in r.stdout and "ADVISORY" in r.stdout
+    assert "100%" in r.stderr  # progress was shown
+    header = tr.read_text().split("\n", 1)[0].split(",")
+    assert header[:4] == ["t", "lat_deg", "lon_deg", "alt_m"] and "heading_deg_f" in header
+    assert (plots / "index.html").is_file() and (plots / "plotly.min.js").stat().st_size > 1e6
+    assert (plots / "estimate_accel_y.html").is_file()
+
+
+def test_analyze_with_unknown_model_is_a_clear_error(flight):
+    r = run("analyze", str(flight), "--model", "no-such-preset")
+    assert r.returncode == 2 and "neither a preset" in r.stderr
+
+
+def test_identify_refuses_mixed_units(flight, tmp_path):
+    other = tmp_path / "o.zip"
+    assert run("simulate", str(other), "--duration", "600", "--seed", "4").returncode == 0
+    # same IMU serial by default: make the second flight another unit
+    with zipfile.ZipFile(other) as src:
+        members = {n: src.read(n) for n in src.namelist()}
+    man = json.loads(members["manifest.json"])
+    man["imu"]["serial"] = "IMU-OTHER"
+    members["manifest.json"] = json.dumps(man).encode()
+    with zipfile.ZipFile(other, "w") as dst:
+        for n, data in members.items():
+            dst.writestr(n, data)
+    r = run("identify", str(flight), str(other), "--out", str(tmp_path / "m.json"))
+    assert r.returncode == 2 and "different IMU units" in r.stderr
+
+
+def test_identify_writes_a_complete_model(flight, tmp_path):
+    out = tmp_path / "m.json"
+    r = run("identify", str(flight), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    model = json.loads(out.read_text())
+    assert model["schema"] == "navhealth.sensor-model/1"
+    assert set(model["accel"]) == {"x", "y", "z"} and "gnss" in model
+    assert "provenance" in model
