@@ -20,6 +20,7 @@ import numpy as np
 from navhealth.estimation._ud_kernels import (
     bierman_update,
     innovation_variance,
+    robust_weight,
     scalar_update,
     thornton_update,
     ud_diag,
@@ -302,6 +303,41 @@ def _dcm(nav, C):
     C[2, 2] = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
 
 
+#: largest prior inflation of one update, and the attitude variance it may not push past [rad^2]
+S_A_MAX = 1.0e3
+ATT_VAR_MAX = 0.05**2
+
+
+@numba.njit(cache=True)
+def _capped_inflation(U, d, h, nu, alpha_nom, r_nom, mode, cf, pd):
+    """Prior inflation D <- s_a D of ALGORITHMS 5.3 (Form A), capped; returns s_a.
+
+    s_a = (nu^2 / thr - r_eff) / (h P h') makes the corrected normalised innovation equal the
+    threshold. It is capped at S_A_MAX and so that no attitude variance exceeds ATT_VAR_MAX:
+    a long GNSS fault also looks like a persistent misfit, and an unbounded inflation of the
+    whole prior would then throw the attitude out of the linear range (seen on a real log
+    with 800 m GNSS jumps: the navigation state went non-finite).
+    """
+    w = robust_weight(nu / math.sqrt(alpha_nom), mode, cf[CF_C])
+    if not (w > 0.0):
+        return 1.0
+    r_eff = r_nom / w
+    c = alpha_nom - r_nom  # h P h'
+    t = nu * nu / cf[CF_THR]
+    if c <= 0.0 or t <= r_eff + c:
+        return 1.0
+    s_a = min((t - r_eff) / c, S_A_MAX)
+    ud_diag(U, d, pd)
+    p_att = max(pd[6], pd[7], pd[8])
+    if p_att > 0.0:
+        s_a = min(s_a, ATT_VAR_MAX / p_att)
+    if s_a <= 1.0:
+        return 1.0
+    for k in range(d.shape[0]):
+        d[k] *= s_a
+    return s_a
+
+
 @numba.njit(cache=True)
 def ins_forward(
     t, dv, dth, nav0, epoch_k,
@@ -352,6 +388,7 @@ def ins_forward(
     win_n = np.zeros(N_CHANNELS, dtype=np.int64)
     win_sum = np.zeros(N_CHANNELS)
     win_cnt = np.zeros(N_CHANNELS, dtype=np.int64)
+    pd = np.zeros(n)
     ig = 0
     ia = 0
     isa = ci[CI_SA]
@@ -496,16 +533,19 @@ def ins_forward(
                     and 2 * win_cnt[j] >= window
                 ):
                     adapt = True
+            s_a = 1.0
+            if adapt:
+                s_a = _capped_inflation(U, d, h, nu, alpha_nom, rnom[j], mode, cf, pd)
             ok = scalar_update(
-                x, U, d, h, rnom[j], nu, mode, cf[CF_C], adapt, cf[CF_THR], K, stats
+                x, U, d, h, rnom[j], nu, mode, cf[CF_C], False, cf[CF_THR], K, stats
             )
             rec_nu[i, j] = nu
             rec_rnom[i, j] = rnom[j]
-            rec_alpha[i, j] = stats[0]
-            rec_beta[i, j] = stats[1]
+            rec_alpha[i, j] = alpha_nom  # nominal, before any inflation (ALGORITHMS 1.3)
+            rec_beta[i, j] = beta
             rec_w[i, j] = stats[2]
             rec_reff[i, j] = stats[3]
-            rec_sa[i, j] = stats[4]
+            rec_sa[i, j] = s_a
             rec_used[i, j] = 1 if ok else 0
         # ---- record, feed back, reset ----
         ud_diag(U, d, rec_pdiag[i])

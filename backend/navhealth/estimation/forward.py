@@ -72,6 +72,9 @@ class FilterOptions:
         Use baro altitude with a baro-bias state; None means "when the log has air data".
     checkpoint : int
         Epochs between stored covariance checkpoints.
+    gnss_sigma_floor : bool
+        Use the sensor model's GNSS sigmas as a floor under the log's per-fix sigmas (real
+        receivers report RTK-level sigmas that ignore lever-arm, timing and multipath errors).
     keep_covariance : bool
         Also keep the full posterior U-D factors of every epoch (``U_post``, ``d_post``);
         for consistency checks on short flights (n^2 floats per epoch).
@@ -94,6 +97,7 @@ class FilterOptions:
     baro_tau_s: float = 3600.0
     r_min: float = 1e-8
     keep_covariance: bool = False
+    gnss_sigma_floor: bool = False
 
     def __post_init__(self) -> None:
         if self.robust not in _ROBUST_MODES:
@@ -292,12 +296,11 @@ def run_forward(
     # GNSS: positions in radians, variances from the log's sigmas or the model
     llh = np.column_stack([np.radians(gnss.lat_deg), np.radians(gnss.lon_deg), gnss.alt_m])
     r_g = np.empty((len(gnss.t), 6))
+    r_g[:, :3] = np.square(model.gnss.pos_sigma_m)
+    r_g[:, 3:] = np.square(model.gnss.vel_sigma_mps)
     if gnss.sigma_pos is not None and gnss.sigma_vel is not None:
-        r_g[:, :3] = gnss.sigma_pos**2
-        r_g[:, 3:] = gnss.sigma_vel**2
-    else:
-        r_g[:, :3] = np.square(model.gnss.pos_sigma_m)
-        r_g[:, 3:] = np.square(model.gnss.vel_sigma_mps)
+        r_log = np.column_stack([gnss.sigma_pos, gnss.sigma_vel]) ** 2
+        r_g = np.maximum(r_log, r_g) if options.gnss_sigma_floor else r_log
     if has_air:
         assert log.air is not None
         air_t, air_alt = log.air.t, log.air.baro_alt_m
