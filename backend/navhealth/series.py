@@ -31,7 +31,8 @@ def bucket_max(t: np.ndarray, x: np.ndarray, n: int) -> tuple[list[float], list[
     if len(t) <= n:
         return t.tolist(), [None if not math.isfinite(v) else float(v) for v in x]
     edges = np.linspace(0, len(t), n + 1).astype(int)
-    tt, xx = [], []
+    tt: list[float] = []
+    xx: list[float | None] = []
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         seg = x[a:b]
         fin = np.isfinite(seg)

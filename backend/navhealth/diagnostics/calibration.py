@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -56,7 +56,7 @@ def flight_maxima(
 
 
 def thresholds_from_maxima(
-    maxima: dict[str, Sequence[float]],
+    maxima: Mapping[str, Sequence[float]],
     *,
     hours_per_flight: float = 1.0,
     budget_failed: float = BUDGET_FAILED,

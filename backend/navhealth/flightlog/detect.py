@@ -12,7 +12,7 @@ import io
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 from .errors import FlightLogError, Problem
 from .limits import DEFAULT_LIMITS, Limits
@@ -112,7 +112,7 @@ def read_any(
 
 def _apply_overrides(log: FlightLog, **given: str | None) -> FlightLog:
     m = log.manifest
-    changes: dict[str, str] = {}
+    changes: dict[str, Any] = {}
     problems = []
     for key, value in given.items():
         if value is None:

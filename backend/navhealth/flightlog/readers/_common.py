@@ -55,7 +55,9 @@ def gps_minus_utc(gpst_posix: float) -> float:
     return off
 
 
-def gps_week_to_posix(week: FloatArray, seconds_of_week: FloatArray) -> FloatArray:
+def gps_week_to_posix(
+    week: FloatArray | float, seconds_of_week: FloatArray | float
+) -> FloatArray:
     """GPS week + seconds of week -> GPST calendar seconds (POSIX-style, no leap seconds)."""
     return GPS_EPOCH_POSIX + np.asarray(week, float) * 604800.0 + np.asarray(seconds_of_week, float)
 
@@ -150,7 +152,8 @@ def fail(problems: list[Problem], source: str | None) -> FlightLogError:
 
 
 def _finite_rows(x: FloatArray) -> NDArray[np.bool_]:
-    return np.isfinite(x).all(axis=1) if x.ndim == 2 else np.isfinite(x)
+    fin = np.isfinite(np.asarray(x, dtype=float))
+    return np.asarray(fin.all(axis=1) if fin.ndim == 2 else fin, dtype=bool)
 
 
 def build_log(p: Parts, limits: Limits) -> FlightLog:
