@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= var/demo
 
-.PHONY: run test bench validate lint install clean
+.PHONY: run test bench validate validate-real lint install clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -16,14 +16,12 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-## run: simulate a demo flight and run the unified cycle on it (the service replaces this later)
+## run: the product: migrate the database, seed the demo (idempotent), serve on 127.0.0.1:8000
 run: $(STAMP)
-	@mkdir -p $(OUT)
-	$(VENV)/bin/navhealth simulate $(OUT)/demo-flight.zip --duration 1200 --seed 7 --truth
-	$(VENV)/bin/navhealth validate $(OUT)/demo-flight.zip
-	$(VENV)/bin/navhealth analyze $(OUT)/demo-flight.zip --json $(OUT)/demo-report.json \
-	    --trajectory $(OUT)/demo-trajectory.csv
-	@echo "demo output in $(OUT)/: demo-flight.zip, demo-report.json, demo-trajectory.csv"
+	$(VENV)/bin/navhealth migrate
+	$(VENV)/bin/navhealth demo --flights 3
+	@echo "NavHealth on http://127.0.0.1:8000 (API docs at /docs); Ctrl-C stops it"
+	$(VENV)/bin/navhealth serve --host 127.0.0.1 --port 8000
 
 ## test: static checks, then the test suite
 test: $(STAMP)
@@ -39,11 +37,16 @@ bench: $(STAMP)
 validate: $(STAMP)
 	$(PY) tests/validation/run.py --write docs/validation.md
 
+## validate-real: the cycle on the real logs in ../shared/data; rewrites docs/validation-real.md
+validate-real: $(STAMP)
+	$(PY) tests/validation_real/run.py --write docs/validation-real.md
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check backend tests
 	$(VENV)/bin/ruff format --check backend tests
-	$(VENV)/bin/mypy backend/navhealth/kinematics backend/navhealth/estimation \
-	    backend/navhealth/flightlog backend/navhealth/simulation backend/navhealth/sensor_model.py
+	$(VENV)/bin/mypy backend/navhealth/kinematics backend/navhealth/estimation backend/navhealth/diagnostics \
+	    backend/navhealth/flightlog backend/navhealth/simulation backend/navhealth/sensor_model.py \
+	    backend/navhealth/cycle.py backend/navhealth/series.py
 	$(VENV)/bin/lint-imports
 
 clean:

@@ -1,0 +1,67 @@
+"""Service settings, read once from the environment (prefix ``NAVHEALTH_``).
+
+Only the service edges (app, workers, CLI service commands) read settings; the numerical core
+takes everything as arguments (STYLE section 9).
+"""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Every knob of the service; see docs/operations.md."""
+
+    model_config = SettingsConfigDict(env_prefix="NAVHEALTH_", extra="ignore")
+
+    #: SQLAlchemy URL; SQLite (WAL) by default, PostgreSQL as ``postgresql+psycopg://...``
+    database_url: str = "sqlite:///var/navhealth.db"
+    #: root of the content-addressed raw-log store (``raw/``) and upload temp files (``tmp/``)
+    data_dir: Path = Path("var")
+    #: job runner: an in-server process pool, or Celery workers on Redis
+    queue: Literal["local", "celery"] = "local"
+    broker_url: str = "redis://127.0.0.1:6379/0"
+    #: Celery queue name (several deployments may share one Redis)
+    celery_queue: str = "navhealth"
+    max_upload_mb: float = 512.0
+    #: local pool size; 0 means one process per CPU
+    pool_workers: int = 0
+    #: warm the numba kernels in each pool/worker process before the first job
+    warmup: bool = True
+    #: a job fails for good after this many attempts
+    max_attempts: int = Field(default=3, ge=1)
+    #: a running job whose heartbeat is older than this is taken as lost [s]
+    job_stale_s: float = Field(default=120.0, gt=0)
+    #: how often the sweeper looks for lost jobs [s]; 0 disables the periodic sweep
+    sweep_interval_s: float = 30.0
+    #: signing key for session cookies and CSRF tokens (set it in production)
+    secret_key: str = "dev-insecure-change-me"
+    session_cookie: str = "navhealth_session"
+    session_max_age_s: int = 8 * 3600
+    #: the session cookie's Secure flag (keep True outside local development over http)
+    cookie_secure: bool = True
+
+    @property
+    def max_upload_bytes(self) -> int:
+        return int(self.max_upload_mb * (1 << 20))
+
+    @property
+    def heartbeat_s(self) -> float:
+        """Interval of the running job's heartbeat: well inside ``job_stale_s``."""
+        return max(0.2, self.job_stale_s / 4.0)
+
+    @property
+    def pool_size(self) -> int:
+        return self.pool_workers or (os.cpu_count() or 1)
+
+
+@lru_cache
+def get_settings() -> Settings:
+    """The process's settings (cached; tests build their own ``Settings``)."""
+    return Settings()

@@ -1,0 +1,1 @@
+"""Aircraft, installed sensor units, pooled identification and sensor-model versions."""

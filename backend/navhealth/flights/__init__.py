@@ -1,0 +1,1 @@
+"""Uploaded flights, their analysis jobs, and the stored results of each analysis."""

@@ -1,0 +1,172 @@
+"""The FastAPI application: ``create_app()``; ``navhealth serve`` runs it with uvicorn.
+
+On start the app checks that the database is migrated (and refuses to start with a clear
+message otherwise), starts the job runner chosen by ``NAVHEALTH_QUEUE`` and the sweeper.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator, Iterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse, Response
+from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Counter, generate_latest
+from prometheus_client.core import GaugeMetricFamily, SummaryMetricFamily
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session, sessionmaker
+
+from navhealth import ALGORITHM_VERSION, __version__
+from navhealth.config import Settings, get_settings
+from navhealth.db import check_migrated, import_models, make_engine, make_sessionmaker, ping
+from navhealth.errors import install_handlers
+from navhealth.storage import RawStore
+
+log = logging.getLogger(__name__)
+
+
+class _JobsCollector:
+    """Jobs by state and analysis durations, read from the database at each scrape."""
+
+    def __init__(self, sessions: sessionmaker[Session]) -> None:
+        self.sessions = sessions
+
+    def collect(self) -> Iterator[Any]:
+        from navhealth.flights.models import JOB_STATES, Job
+
+        try:
+            with self.sessions() as s:
+                counts = dict(
+                    s.execute(select(Job.status, func.count()).group_by(Job.status)).all()
+                )
+                n, total = s.execute(
+                    select(
+                        func.count(Job.duration_s), func.coalesce(func.sum(Job.duration_s), 0)
+                    ).where(Job.status == "succeeded")
+                ).one()
+        except Exception:
+            log.warning("metrics: database not readable", exc_info=True)
+            return
+        g = GaugeMetricFamily("navhealth_jobs", "Analysis jobs by state", labels=["state"])
+        for state in JOB_STATES:
+            g.add_metric([state], float(counts.get(state, 0)))
+        yield g
+        yield SummaryMetricFamily(
+            "navhealth_job_duration_seconds",
+            "Wall time of successful analyses",
+            count_value=int(n or 0),
+            sum_value=float(total or 0.0),
+        )
+
+
+class Metrics:
+    def __init__(self, sessions: sessionmaker[Session]) -> None:
+        self.registry = CollectorRegistry()
+        self.uploads = Counter(
+            "navhealth_uploads", "Uploads by outcome", ["outcome"], registry=self.registry
+        )
+        self.upload_bytes = Counter(
+            "navhealth_upload_bytes", "Bytes received in uploads", registry=self.registry
+        )
+        self.errors = Counter(
+            "navhealth_http_errors", "Error responses by status", ["status"], registry=self.registry
+        )
+        self.registry.register(_JobsCollector(sessions))  # type: ignore[arg-type]
+
+
+def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastAPI:
+    """The application for ``settings`` (default: the environment's).
+
+    ``runner`` replaces the one ``NAVHEALTH_QUEUE`` selects (tests pass their own).
+    """
+    settings = settings or get_settings()
+    import_models()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        from navhealth.worker import Sweeper, make_runner
+
+        engine = make_engine(settings.database_url)
+        check_migrated(engine)  # refuses to start on an unmigrated database
+        sessions = make_sessionmaker(engine)
+        app.state.settings = settings
+        app.state.engine = engine
+        app.state.sessions = sessions
+        app.state.store = RawStore(settings.data_dir)
+        app.state.metrics = Metrics(sessions)
+        own_runner = runner is None
+        app.state.runner = runner or make_runner(settings, sessions)
+        app.state.dispatch = app.state.runner.submit
+        sweeper = Sweeper(settings, sessions, app.state.runner)
+        app.state.sweeper = sweeper
+        sweeper.start()
+        log.info(
+            "navhealth %s up: %s, queue %s",
+            __version__,
+            engine.url.render_as_string(hide_password=True),
+            app.state.runner.name,
+        )
+        try:
+            yield
+        finally:
+            sweeper.stop()
+            if own_runner:
+                app.state.runner.close()
+            engine.dispose()
+
+    app = FastAPI(
+        title="NavHealth",
+        version=__version__,
+        description="Fleet condition monitoring of aircraft INS/GNSS navigation complexes.",
+        lifespan=lifespan,
+    )
+    install_handlers(app, on_error=lambda status: _count_error(app, status))
+
+    from navhealth.accounts.endpoints import router as accounts_router
+    from navhealth.fleet.endpoints import router as fleet_router
+    from navhealth.flights.endpoints import router as flights_router
+
+    app.include_router(accounts_router)
+    app.include_router(flights_router)
+    app.include_router(fleet_router)
+    from navhealth.dashboard.pages import router as dashboard_router
+
+    app.include_router(dashboard_router)  # dashboard pages and static files (issue 6)
+
+    @app.get("/healthz", tags=["operations"])
+    def healthz(request: Request) -> JSONResponse:
+        """200 when the database answers and the queue is usable, 503 otherwise."""
+        checks: dict[str, str] = {}
+        ok = True
+        try:
+            ping(request.app.state.engine)
+            checks["database"] = "ok"
+        except Exception as exc:
+            ok, checks["database"] = False, f"error: {exc}"
+        q_ok, detail = request.app.state.runner.healthy()
+        ok = ok and q_ok
+        checks["queue"] = ("ok: " if q_ok else "error: ") + detail
+        body = {
+            "status": "ok" if ok else "error",
+            "version": __version__,
+            "algorithm": ALGORITHM_VERSION,
+            **checks,
+        }
+        return JSONResponse(body, status_code=200 if ok else 503)
+
+    @app.get("/metrics", tags=["operations"])
+    def metrics(request: Request) -> Response:
+        """Prometheus text format: jobs by state, durations, uploads, errors."""
+        return Response(
+            generate_latest(request.app.state.metrics.registry), media_type=CONTENT_TYPE_LATEST
+        )
+
+    return app
+
+
+def _count_error(app: FastAPI, status: int) -> None:
+    m = getattr(app.state, "metrics", None)
+    if m is not None:
+        m.errors.labels(str(status)).inc()

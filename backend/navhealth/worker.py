@@ -1,0 +1,260 @@
+"""Job runners: the in-server process pool (``NAVHEALTH_QUEUE=local``) and Celery on Redis.
+
+Both run :func:`navhealth.flights.tasks.run_job` with a job id and nothing else. The API
+process owns a :class:`Sweeper` thread that re-sends jobs left behind by a crash, at start
+and every ``NAVHEALTH_SWEEP_INTERVAL_S``.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import threading
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from functools import lru_cache
+from typing import Any, Protocol
+
+from sqlalchemy.orm import Session, sessionmaker
+
+from navhealth.config import Settings
+from navhealth.flights import tasks
+
+log = logging.getLogger(__name__)
+
+
+class Runner(Protocol):
+    name: str
+
+    def submit(self, job_id: str) -> None: ...
+    def pending(self, job_id: str) -> bool: ...
+    def healthy(self) -> tuple[bool, str]: ...
+    def close(self) -> None: ...
+
+
+# --- local process pool ------------------------------------------------------------------------
+
+
+def _pool_init(settings_json: str) -> None:
+    settings = Settings.model_validate_json(settings_json)
+    logging.basicConfig(level=logging.INFO)
+    tasks.init_context(settings)
+    if settings.warmup:
+        log.info("pool process %d warmed up in %.1f s", os.getpid(), tasks.warm_up())
+
+
+def _pool_run(job_id: str) -> str:
+    return tasks.run_job(job_id)
+
+
+class LocalRunner:
+    """A process pool owned by the server (spawned processes, sized to the CPUs).
+
+    A pool process that dies (killed, out of memory) breaks the pool: the pool is rebuilt and
+    every job it held is re-queued (or failed when out of attempts) and sent again.
+    """
+
+    name = "local"
+
+    def __init__(self, settings: Settings, sessions: sessionmaker[Session]) -> None:
+        self.settings = settings
+        self.sessions = sessions
+        self._lock = threading.RLock()
+        self._inflight: dict[str, int] = {}  # job id -> pool generation
+        self._generation = 0
+        self._closed = False
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(
+            max_workers=self.settings.pool_size,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_pool_init,
+            initargs=(self.settings.model_dump_json(),),
+        )
+
+    def pids(self) -> list[int]:
+        """Process ids of the pool's workers (tests kill one)."""
+        procs = getattr(self._pool, "_processes", None) or {}
+        return list(procs)
+
+    def pending(self, job_id: str) -> bool:
+        with self._lock:
+            return job_id in self._inflight
+
+    def submit(self, job_id: str) -> None:
+        with self._lock:
+            if self._closed or job_id in self._inflight:
+                return
+            try:
+                fut = self._pool.submit(_pool_run, job_id)
+            except BrokenProcessPool:
+                self._rebuild(self._generation)
+                fut = self._pool.submit(_pool_run, job_id)
+            self._inflight[job_id] = self._generation
+            gen = self._generation
+        fut.add_done_callback(lambda f: self._done(job_id, gen, f))
+
+    def _rebuild(self, generation: int) -> None:
+        with self._lock:
+            if generation != self._generation or self._closed:
+                return  # already rebuilt
+            log.warning("a pool process died; rebuilding the pool")
+            old = self._pool
+            self._generation += 1
+            self._pool = self._new_pool()
+        old.shutdown(wait=False, cancel_futures=True)
+
+    def _done(self, job_id: str, generation: int, fut: Future[str]) -> None:
+        with self._lock:
+            self._inflight.pop(job_id, None)
+        if fut.cancelled():
+            return
+        exc = fut.exception()
+        if isinstance(exc, BrokenProcessPool):
+            self._rebuild(generation)
+            if tasks.requeue_lost(self.sessions, job_id, "worker process died"):
+                self.submit(job_id)
+        elif exc is not None:
+            log.error("job %s raised in the pool: %r", job_id, exc)
+            tasks.fail_unexpected(self.sessions, job_id, f"{type(exc).__name__}: {exc}")
+        elif fut.result() == "retry":
+            self.submit(job_id)
+
+    def healthy(self) -> tuple[bool, str]:
+        return (not self._closed, f"local pool of {self.settings.pool_size}")
+
+    def close(self) -> None:
+        with self._lock:
+            self._closed = True
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+
+# --- Celery ------------------------------------------------------------------------------------
+
+TASK_NAME = "navhealth.run_job"
+
+
+@lru_cache(maxsize=4)
+def celery_app(broker_url: str, queue: str, max_attempts: int) -> Any:
+    """The Celery app for one broker and queue (only job ids travel through it)."""
+    from celery import Celery
+    from celery.signals import worker_process_init
+
+    app = Celery("navhealth", broker=broker_url)
+    app.conf.update(
+        task_default_queue=queue,
+        task_serializer="json",
+        accept_content=["json"],
+        task_acks_late=True,  # ack after the task ran: a crash mid-task re-delivers it
+        task_reject_on_worker_lost=True,  # a killed child's message goes back to the queue
+        worker_prefetch_multiplier=1,
+        task_ignore_result=True,  # the job row is the truth, not a result backend
+        broker_connection_retry_on_startup=True,
+        broker_transport_options={"visibility_timeout": 3600},
+        worker_hijack_root_logger=False,
+    )
+
+    @app.task(name=TASK_NAME, bind=True, max_retries=max_attempts)
+    def run_job_task(self: Any, job_id: str) -> str:
+        outcome = tasks.run_job(job_id)
+        if outcome == "retry":
+            raise self.retry(countdown=min(30, 2 ** (self.request.retries or 0)))
+        return outcome
+
+    @worker_process_init.connect(weak=False)
+    def _init(**_: Any) -> None:
+        from navhealth.config import get_settings
+
+        settings = get_settings()
+        tasks.init_context(settings)
+        if settings.warmup:
+            log.info("celery process %d warmed up in %.1f s", os.getpid(), tasks.warm_up())
+
+    return app
+
+
+class CeleryRunner:
+    name = "celery"
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        self.app = celery_app(settings.broker_url, settings.celery_queue, settings.max_attempts)
+
+    def submit(self, job_id: str) -> None:
+        self.app.send_task(TASK_NAME, args=[job_id], queue=self.settings.celery_queue)
+
+    def pending(self, job_id: str) -> bool:
+        return False
+
+    def healthy(self) -> tuple[bool, str]:
+        try:
+            import redis
+
+            redis.Redis.from_url(self.settings.broker_url, socket_timeout=2).ping()
+            return True, "broker reachable"
+        except Exception as exc:
+            return False, f"broker unreachable: {exc}"
+
+    def close(self) -> None:
+        return None
+
+
+def make_runner(settings: Settings, sessions: sessionmaker[Session]) -> Runner:
+    if settings.queue == "celery":
+        return CeleryRunner(settings)
+    return LocalRunner(settings, sessions)
+
+
+def run_celery_worker(settings: Settings, *, concurrency: int | None = None) -> None:
+    """``navhealth worker``: a Celery worker consuming the job queue (blocks)."""
+    app = celery_app(settings.broker_url, settings.celery_queue, settings.max_attempts)
+    argv = [
+        "worker",
+        "--loglevel=INFO",
+        f"--queues={settings.celery_queue}",
+        "--pool=prefork",
+        f"--concurrency={concurrency or settings.pool_size}",
+        "--without-gossip",
+        "--without-mingle",
+    ]
+    app.worker_main(argv)
+
+
+# --- sweeper -----------------------------------------------------------------------------------
+
+
+class Sweeper(threading.Thread):
+    """Re-sends lost jobs at start (every queued job for the local pool) and periodically."""
+
+    def __init__(self, settings: Settings, sessions: sessionmaker[Session], runner: Runner):
+        super().__init__(name="navhealth-sweeper", daemon=True)
+        self.settings, self.sessions, self.runner = settings, sessions, runner
+        self.stopped = threading.Event()
+
+    def sweep(self, *, startup: bool = False) -> list[str]:
+        return tasks.sweep(
+            self.sessions,
+            self.settings,
+            self.runner.submit,
+            all_queued=startup and self.runner.name == "local",
+            skip=self.runner.pending,
+        )
+
+    def run(self) -> None:
+        try:
+            self.sweep(startup=True)
+        except Exception:
+            log.exception("startup sweep failed")
+        interval = self.settings.sweep_interval_s
+        if interval <= 0:
+            return
+        while not self.stopped.wait(interval):
+            try:
+                self.sweep()
+            except Exception:
+                log.exception("sweep failed")
+
+    def stop(self) -> None:
+        self.stopped.set()
