@@ -36,6 +36,7 @@ from navhealth.estimation import (
     smooth,
 )
 from navhealth.flightlog.log import FlightLog
+from navhealth.flightlog.reader import TRUTH_COLUMNS
 from navhealth.kinematics.rotations import quat_to_euler
 from navhealth.sensor_model import SENSORS, SensorModel
 
@@ -120,18 +121,7 @@ class Report:
         """Smoothed and filtered solution per GNSS epoch (DESIGN section 7 ``--trajectory``)."""
         rec, sm = self.record, self.smoothed
         sel = np.isfinite(rec.t_meas[:, 0])
-        cols = [
-            "t",
-            "lat_deg",
-            "lon_deg",
-            "alt_m",
-            "vn",
-            "ve",
-            "vd",
-            "roll_deg",
-            "pitch_deg",
-            "heading_deg",
-        ]
+        cols = list(TRUTH_COLUMNS[:10])  # t and the navigation part of truth.csv (DESIGN 4)
 
         def block(nav: np.ndarray) -> np.ndarray:
             eul = np.degrees(quat_to_euler(nav[:, 6:10]))

@@ -17,6 +17,7 @@ import math
 import numba
 import numpy as np
 
+from navhealth.estimation._smoother_kernels import mbf_channel_step, mbf_time_step
 from navhealth.estimation._ud_kernels import (
     bierman_update,
     innovation_variance,
@@ -597,7 +598,6 @@ def ins_smooth(
     P = np.zeros((n, n))
     T = np.zeros((n, n))
     v = np.zeros(n)
-    lam2 = np.zeros(n)
     nb = block_start.shape[0]
     for s in range(nseg - 1, -1, -1):
         a0 = s * ckpt
@@ -665,47 +665,7 @@ def ins_smooth(
                 if rec_used[i, j] == 0:
                     continue
                 build_h(j, rec_lever[i], ci, h)
-                Kj = Kbuf[i - a0, j]
-                alpha = abuf[i - a0, j]
-                nu = rec_nu[i, j]
-                # lambda <- (I - K h)' lambda - h' nu / alpha
-                kl = 0.0
-                for k in range(n):
-                    kl += Kj[k] * lam[k]
-                for k in range(n):
-                    lam[k] = lam[k] - h[k] * kl - h[k] * nu / alpha
-                # Lambda <- (I - K h)' Lambda (I - K h) + h' h / alpha
-                for r in range(n):
-                    acc = 0.0
-                    for k in range(n):
-                        acc += Lam[r, k] * Kj[k]
-                    v[r] = acc
-                sK = 0.0
-                for k in range(n):
-                    sK += Kj[k] * v[k]
-                sK += 1.0 / alpha
-                for r in range(n):
-                    for c in range(n):
-                        Lam[r, c] += -h[r] * v[c] - v[r] * h[c] + sK * h[r] * h[c]
+                mbf_channel_step(lam, Lam, h, Kbuf[i - a0, j], rec_nu[i, j], abuf[i - a0, j], v)
             if i > 0:
                 # back across the step i-1 -> i: lambda <- Phi' lambda, Lambda <- Phi' Lambda Phi
-                Ph = Phibuf[i - a0]  # a view: never written through
-                for r in range(n):
-                    acc = 0.0
-                    for k in range(n):
-                        acc += Ph[k, r] * lam[k]
-                    lam2[r] = acc
-                lam[:] = lam2
-                for r in range(n):  # T = Lambda Phi
-                    for c in range(n):
-                        acc = 0.0
-                        for k in range(n):
-                            acc += Lam[r, k] * Ph[k, c]
-                        T[r, c] = acc
-                for r in range(n):  # Lambda = Phi' T
-                    for c in range(r, n):
-                        acc = 0.0
-                        for k in range(n):
-                            acc += Ph[k, r] * T[k, c]
-                        Lam[r, c] = acc
-                        Lam[c, r] = acc
+                mbf_time_step(lam, Lam, Phibuf[i - a0], T, v)

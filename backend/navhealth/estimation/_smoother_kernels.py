@@ -102,50 +102,69 @@ def mbf_backward(
         for j in range(m - 1, -1, -1):  # reverse processing order
             if not used[i, j]:
                 continue
-            a_j = np.float64(alpha[i, j])
             for a in range(n):
                 h[a] = H[i, j, a]
                 kv[a] = K[i, j, a]
-            s = 0.0
-            for a in range(n):
-                s += kv[a] * lam[a]
-            s += nu[i, j] / a_j
-            for a in range(n):
-                lam[a] -= h[a] * s  # lam <- (I - K h)' lam - h' nu/alpha
-            sk = 0.0
-            for a in range(n):
-                t = 0.0
-                for b in range(n):
-                    t += Lam[a, b] * kv[b]
-                v[a] = t  # v = Lam K
-                sk += kv[a] * t  # sk = K' Lam K
-            sk += 1.0 / a_j
-            for a in range(n):  # Lam <- B' Lam B + h'h/alpha = Lam - h v' - v h' + (sk) h h'
-                for b in range(n):
-                    Lam[a, b] += -h[a] * v[b] - v[a] * h[b] + sk * h[a] * h[b]
+            mbf_channel_step(lam, Lam, h, kv, np.float64(nu[i, j]), np.float64(alpha[i, j]), v)
         F[:, :] = Phi[i - 1]
-        for a in range(n):  # lam <- Phi' lam
-            s = 0.0
-            for b in range(n):
-                s += F[b, a] * lam[b]
-            v[a] = s
-        lam[:] = v
-        for a in range(n):  # T = Lam Phi
-            for b in range(n):
-                s = 0.0
-                for c in range(n):
-                    s += Lam[a, c] * F[c, b]
-                T[a, b] = s
-        for a in range(n):  # Lam <- Phi' T, symmetrised
-            for b in range(a, n):
-                s = 0.0
-                for c in range(n):
-                    s += F[c, a] * T[c, b]
-                Lam[a, b] = s
-        for a in range(n):
-            for b in range(a):
-                Lam[a, b] = Lam[b, a]
+        mbf_time_step(lam, Lam, F, T, v)
     return
+
+
+@numba.njit(cache=True)
+def mbf_channel_step(lam, Lam, h, K, nu, alpha, v):
+    """Back through one scalar update (§3.1), O(n^2) by its rank-1 structure, in place.
+
+    lam <- (I - K h)' lam - h' nu / alpha and
+    Lam <- (I - K h)' Lam (I - K h) + h' h / alpha = Lam - h v' - v h' + (K' Lam K + 1/alpha) h h'
+    with v = Lam K (workspace).
+    """
+    n = lam.shape[0]
+    s = 0.0
+    for a in range(n):
+        s += K[a] * lam[a]
+    s += nu / alpha
+    for a in range(n):
+        lam[a] -= h[a] * s
+    sk = 0.0
+    for a in range(n):
+        t = 0.0
+        for b in range(n):
+            t += Lam[a, b] * K[b]
+        v[a] = t  # v = Lam K
+        sk += K[a] * t  # sk = K' Lam K
+    sk += 1.0 / alpha
+    for a in range(n):
+        for b in range(n):
+            Lam[a, b] += -h[a] * v[b] - v[a] * h[b] + sk * h[a] * h[b]
+
+
+@numba.njit(cache=True)
+def mbf_time_step(lam, Lam, Phi, T, v):
+    """Back across a time step: lam <- Phi' lam, Lam <- Phi' Lam Phi (symmetrised), in place.
+
+    T (n, n) and v (n,) are workspaces; Phi is only read.
+    """
+    n = lam.shape[0]
+    for a in range(n):
+        s = 0.0
+        for b in range(n):
+            s += Phi[b, a] * lam[b]
+        v[a] = s
+    lam[:] = v
+    for a in range(n):  # T = Lam Phi
+        for b in range(n):
+            s = 0.0
+            for c in range(n):
+                s += Lam[a, c] * Phi[c, b]
+            T[a, b] = s
+    for a in range(n):  # Lam = Phi' T
+        for b in range(a, n):
+            s = 0.0
+            for c in range(n):
+                s += Phi[c, a] * T[c, b]
+            Lam[a, b] = s
+            Lam[b, a] = s
 
 
 @numba.njit(cache=True)
