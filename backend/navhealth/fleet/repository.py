@@ -85,24 +85,25 @@ def summary(session: Session, *, aircraft: Aircraft, n_flights: int | None = Non
     }
 
 
-def _tolerance(report: dict[str, Any] | None, subject: str, metric: str) -> float | None:
-    if not report:
-        return None
-    for section in ("sensors", "channels"):
-        entry = (report.get(section) or {}).get(subject) or {}
-        tol = entry.get("tolerances") or {}
-        if isinstance(tol, dict):
-            for key in (metric, metric.removesuffix("_max"), metric.split(".")[-1]):
-                if isinstance(tol.get(key), int | float):
-                    return float(tol[key])
-    glob = report.get("tolerances") or {}
+def _tolerance(
+    sensor_tol: dict[str, Any] | None, glob: dict[str, Any] | None, metric: str
+) -> tuple[float | None, float | None]:
+    """(failed, degraded) tolerance of ``metric``: the sensor's calibrated F_S thresholds for
+    F_S statistics, the forward eta^2_N / gamma^2 for the channels' F / beta, else none."""
+    tol = sensor_tol if isinstance(sensor_tol, dict) else {}
+    if metric.startswith("F_S") and isinstance(tol.get("F_S_failed"), int | float):
+        degraded = tol.get("F_S_degraded")
+        return float(tol["F_S_failed"]), (
+            float(degraded) if isinstance(degraded, int | float) else None
+        )
+    glob = glob if isinstance(glob, dict) else {}
     if metric.startswith("F"):
         value = glob.get("eta2_N")
     elif metric.startswith("beta") and "fraction" not in metric:
         value = glob.get("gamma2")
     else:
         value = None
-    return float(value) if isinstance(value, int | float) else None
+    return (float(value) if isinstance(value, int | float) else None), None
 
 
 def trend(session: Session, *, aircraft: Aircraft, subject: str, metric: str) -> dict[str, Any]:
@@ -151,13 +152,18 @@ def trend(session: Session, *, aircraft: Aircraft, subject: str, metric: str) ->
         }
         for fid, start, value, name, serial, state in rows
     ]
-    latest = session.scalar(
-        select(FlightReport.report)
+    # only the two small parts of the latest report that hold tolerances, not the whole JSON
+    latest = session.execute(
+        select(
+            FlightReport.report[("sensors", subject, "tolerances")],
+            FlightReport.report["tolerances"],
+        )
         .join(Flight, Flight.id == FlightReport.flight_id)
         .where(Flight.aircraft_id == aircraft.id)
         .order_by(Flight.start_utc.desc())
         .limit(1)
-    )
+    ).first()
+    failed, degraded = _tolerance(*latest, metric) if latest else (None, None)
     kind = "imu" if subject in SENSORS else "gnss"
     replacements = [
         {"at": iso(u.installed_at), "serial": u.serial, "kind": u.kind, "source": u.source}
@@ -168,7 +174,8 @@ def trend(session: Session, *, aircraft: Aircraft, subject: str, metric: str) ->
         "tail": aircraft.tail,
         "sensor": subject,
         "metric": metric,
-        "tolerance": _tolerance(latest, subject, metric),
+        "tolerance": failed,
+        "tolerance_degraded": degraded,
         "points": points,
         "replacements": replacements,
     }
