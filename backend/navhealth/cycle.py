@@ -25,7 +25,7 @@ from navhealth.diagnostics.decision import (
     sensor_decisions,
 )
 from navhealth.diagnostics.isolation import likelihood_gains
-from navhealth.diagnostics.sensors import SensorSeries, sensor_series
+from navhealth.diagnostics.sensors import SensorSeries, correction_cusum, sensor_series
 from navhealth.diagnostics.tolerances import tolerances_for
 from navhealth.estimation import (
     CHANNELS,
@@ -173,14 +173,21 @@ def identify_sensors(
     from navhealth.identification import identify
 
     dt = float(np.median(np.diff(rec.t))) if rec.n_epochs > 1 else rec.options.filter_dt
+    # after a failure the model is wrong for every coupled state: identify on what came before
+    # the earliest sign of it (the backward span opens before the causal onset)
+    starts = [
+        min(d.first_violation_s, (d.violation_span_s or (d.first_violation_s,))[0])
+        for d in decisions.values()
+        if d.state == "failed" and d.first_violation_s is not None
+    ]
+    t_fail = min(starts) if starts else None
     out: dict[str, tuple[dict[str, Any] | None, dict[str, Any] | None, str | None]] = {}
     for s, name in enumerate(SENSORS):
         axis = model.axis(name)
         k = 9 + s
         mask = sm.P_smooth_diag[:, k] <= OBSERVABLE_RATIO * axis.bias_sigma**2
-        dec = decisions[name]
-        if dec.state == "failed" and dec.first_violation_s is not None:
-            mask &= rec.t < dec.first_violation_s
+        if t_fail is not None:
+            mask &= rec.t < t_fail
         smoothing_var = float(np.mean(sm.P_smooth_diag[mask, k])) if mask.any() else 0.0
         ident, acf = identify(
             sm.est[:, s], dt, tau_prior_s=axis.tau_s, mask=mask, smoothing_var=smoothing_var
@@ -263,7 +270,14 @@ def analyze_flight(
         step_s=step_s,
         rank=lambda cands: likelihood_gains(log, model, options.filter, cands),
     )
-    refine_onsets(decisions, channel_states, window_s=window_s)
+    corrections = {
+        name: correction_cusum(
+            rec.t, rec.x[:, 9 + s], rec.P_prior_diag[:, 9 + s] - rec.P_diag[:, 9 + s]
+        )
+        for s, name in enumerate(SENSORS)
+        if decisions[name].state != "serviceable"
+    }
+    refine_onsets(decisions, channel_states, window_s=window_s, corrections=corrections)
     units = aiding_decisions(channel_states, decisions)
     sensors: dict[str, Any] = {
         name: _sensor_entry(

@@ -199,15 +199,18 @@ def refine_onsets(
     channel_states: dict[str, tuple[str, float | None, list[dict[str, Any]]]],
     *,
     window_s: float,
+    corrections: dict[str, list[tuple[float, float]]] | None = None,
 ) -> None:
-    """Use the forward channels' onsets to date a sensor's violation (combined criterion).
+    """Date a sensor's violation with causal evidence (combined criterion).
 
     Smoother residuals see a fault before it happens (d_i uses future data): with a
     Gauss-Markov prior of correlation time tau, a large step raises beta_S up to several tau
-    earlier, so the backward onset can precede the true one by minutes. Forward innovations
-    are causal: when a forward channel went out of tolerance inside the sensor's violation
-    span (the run above threshold holding its peak, widened by a window before it), the
-    earliest such forward onset dates the violation.
+    earlier, so the backward onset can precede the true one by minutes. Forward quantities
+    are causal: the change points of the sensor's own filter corrections
+    (:func:`sensors.correction_cusum`, ``corrections``) and the onsets of forward channels
+    out of tolerance. When any of them alarmed inside the sensor's violation span (the run
+    above threshold holding its peak, widened by a window before it), the earliest dates the
+    violation; otherwise the backward onset stands. Both are kept in the evidence.
     """
     onsets = [o for st, o, _ in channel_states.values() if st != "serviceable" and o is not None]
     for d in sensors.values():
@@ -215,14 +218,21 @@ def refine_onsets(
             continue
         lo, hi = d.violation_span_s or (d.first_violation_s, d.first_violation_s)
         near = [o for o in onsets if lo - window_s <= o <= hi]
-        if near:
+        own = [
+            onset
+            for onset, alarm in (corrections or {}).get(d.unit, [])
+            if lo - window_s <= alarm <= hi
+        ]
+        if near or own:
             d.evidence.append(
                 {
-                    "note": "onset dated by the forward channels",
+                    "note": "onset dated by causal (forward) evidence",
                     "backward_onset_s": d.first_violation_s,
+                    "forward_channel_onsets_s": sorted(near),
+                    "correction_change_points_s": sorted(own),
                 }
             )
-            d.first_violation_s = min(near)
+            d.first_violation_s = min(near + own)
 
 
 def aiding_decisions(

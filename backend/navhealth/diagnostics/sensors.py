@@ -113,3 +113,40 @@ def onset_time(series: SensorSeries, t_cross: float, *, allowance: float) -> flo
     i = int(len(c) - 1 - np.argmin(c[::-1]))  # last minimum
     ts = t[sel]
     return float(ts[min(i, len(ts) - 1)])
+
+
+def correction_cusum(
+    t: FloatArray,
+    x: FloatArray,
+    var: FloatArray,
+    *,
+    allowance: float = 0.5,
+    limit: float = 15.0,
+    skip_s: float = 60.0,
+) -> list[tuple[float, float]]:
+    """Change points of the forward filter's corrections to one sensor state (causal).
+
+    Under H0 the correction ``x_{i|i}`` of a state is zero-mean with variance
+    ``P_{i|i-1} - P_{i|i}``, independent between epochs. A step in the sensor's error makes
+    the normalised corrections one-signed from its onset on; a two-sided CUSUM
+    ``g <- max(0, g +- z - allowance)`` alarms when g exceeds ``limit`` (average run length
+    under H0 of order e^limit epochs), and the change point is the last epoch g was zero.
+    The first ``skip_s`` seconds (initial convergence) are skipped. Returns (onset, alarm)
+    times, one pair per alarm and sign, the CUSUM restarting after each alarm.
+    """
+    t = np.asarray(t, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z = np.asarray(x, dtype=float) / np.sqrt(np.asarray(var, dtype=float))
+    z[~np.isfinite(z)] = 0.0
+    out: list[tuple[float, float]] = []
+    start = int(np.searchsorted(t, t[0] + skip_s)) if len(t) else 0
+    for sign in (1.0, -1.0):
+        g, last0 = 0.0, start
+        for i in range(start, len(z)):
+            g = max(0.0, g + sign * z[i] - allowance)
+            if g == 0.0:
+                last0 = i
+            elif g > limit:
+                out.append((float(t[last0]), float(t[i])))
+                g, last0 = 0.0, i
+    return sorted(out)

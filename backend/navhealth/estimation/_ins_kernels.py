@@ -344,7 +344,7 @@ def ins_forward(
     t, dv, dth, nav0, epoch_k,
     gnss_t, gnss_llh, gnss_vel, gnss_r, air_t, air_alt, air_r, lever_b,
     ci, cf, U0, d0,
-    rec_lin, rec_x, rec_nav, rec_est, rec_pdiag, rec_lever,
+    rec_lin, rec_x, rec_nav, rec_est, rec_pdiag, rec_pprior, rec_lever,
     rec_nu, rec_rnom, rec_reff, rec_w, rec_sa, rec_alpha, rec_beta, rec_used, rec_tmeas,
     ckpt_U, ckpt_d, full_U, full_d,
 ):  # fmt: skip
@@ -451,6 +451,7 @@ def ins_forward(
                 est[ib - N_NAV] *= math.exp(-dte / cf[CF_TAU_BARO])
         else:
             _dcm(nav, C)
+        ud_diag(U, d, rec_pprior[i])  # prior variances: P- - P+ is the variance of x_{i|i}
         if ckpt > 0 and i % ckpt == 0:
             c_i = i // ckpt
             for a in range(n):

@@ -131,6 +131,7 @@ class ForwardRecord:
     nav: FloatArray  #: (E, 10) corrected navigation state [lat, lon, h, v_n, q_nb]
     est: FloatArray  #: (E, n - 9) running sensor-error estimates after feedback
     P_diag: FloatArray  #: (E, n) diag P_{i|i}
+    P_prior_diag: FloatArray  #: (E, n) diag P_{i|i-1}
     lever_n: FloatArray  #: (E, 3) C_nb l at the measurement
     nu: FloatArray  #: (E, 7) innovations (NaN where no update)
     r_nom: FloatArray  #: (E, 7) nominal variances
@@ -318,7 +319,8 @@ def run_forward(
 
     rec: dict[str, Any] = dict(
         lin=zeros(E, K.LIN_SIZE), x=zeros(E, n), nav=zeros(E, 10), est=zeros(E, n - 9),
-        P_diag=zeros(E, n), lever_n=zeros(E, 3), nu=zeros(E, m), r_nom=zeros(E, m),
+        P_diag=zeros(E, n), P_prior_diag=zeros(E, n), lever_n=zeros(E, 3), nu=zeros(E, m),
+        r_nom=zeros(E, m),
         r_eff=zeros(E, m), weight=zeros(E, m), s_a=zeros(E, m), alpha=zeros(E, m),
         beta=zeros(E, m), used=np.zeros((E, m), dtype=np.int8), t_meas=zeros(E, 2),
         ckpt_U=zeros(C, n, n), ckpt_d=zeros(C, n),
@@ -332,7 +334,8 @@ def run_forward(
         f64(gnss.t, float), f64(llh), f64(gnss.v_n, float), f64(r_g),
         f64(air_t, float), f64(air_alt, float), float(air_r), lever_b,
         ci, cf, U0, d0,
-        rec["lin"], rec["x"], rec["nav"], rec["est"], rec["P_diag"], rec["lever_n"],
+        rec["lin"], rec["x"], rec["nav"], rec["est"], rec["P_diag"], rec["P_prior_diag"],
+        rec["lever_n"],
         rec["nu"], rec["r_nom"], rec["r_eff"], rec["weight"], rec["s_a"], rec["alpha"],
         rec["beta"], rec["used"], rec["t_meas"], rec["ckpt_U"], rec["ckpt_d"],
         rec["U_post"], rec["d_post"],
