@@ -17,11 +17,14 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 ## run: the product: migrate the database, seed the demo (idempotent), serve on 127.0.0.1:8000
+## (the demo fleet, 6 tails x 15 flights, is uploaded through the API while the server runs;
+##  resumable: a second run reuses the data; `navhealth demo` seeds the small demo alone)
 run: $(STAMP)
-	$(VENV)/bin/navhealth migrate
-	$(VENV)/bin/navhealth demo --flights 3
-	@echo "NavHealth on http://127.0.0.1:8000 (API docs at /docs); Ctrl-C stops it"
-	$(VENV)/bin/navhealth serve --host 127.0.0.1 --port 8000
+	$(PY) -m navhealth.dashboard.demo_fleet run --host 127.0.0.1 --port 8000
+
+## e2e-deps: Debian's Chromium for the browser tests (tests/e2e), installed only when missing
+e2e-deps:
+	@test -x /usr/bin/chromium || (apt-get update && apt-get install -y chromium)
 
 ## test: static checks, then the test suite
 test: $(STAMP)

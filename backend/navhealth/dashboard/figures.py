@@ -51,43 +51,70 @@ def sensor_estimate_figure(series: dict[str, Any], sensor: str) -> Figure:
     for key, sig, name, colour in (
         ("est_f", "sigma_f", "forward (filtered)", "rgb(21,101,192)"),
         ("est_s", "sigma_s", "smoothed", "rgb(106,27,154)"),
+        ("prior_band", None, "a-priori model", "rgb(120,144,156)"),
     ):
+        if key == "prior_band":
+            band = s.get("prior_band_sigma")
+            if band is None or not t:
+                continue
+            b = band * k
+            data.append(
+                {
+                    "type": "scatter",
+                    "mode": "lines",
+                    "x": [t[0], t[-1], t[-1], t[0], t[0]],
+                    "y": [b, b, -b, -b, b],
+                    "fill": "toself",
+                    "fillcolor": "rgba(120,144,156,0.12)",
+                    "line": {"width": 0},
+                    "hoverinfo": "skip",
+                    "name": "a-priori ±σ",
+                }
+            )
+            continue
+        if s.get(key) is None:
+            continue
         est = _scaled(s[key], k)
-        sg = _scaled(s[sig], k)
-        upper = [None if e is None or q is None else e + q for e, q in zip(est, sg, strict=True)]
-        lower = [None if e is None or q is None else e - q for e, q in zip(est, sg, strict=True)]
-        data.append(
-            {
-                "type": "scatter",
-                "mode": "lines",
-                "x": t,
-                "y": upper,
-                "showlegend": False,
-                "line": {"width": 0},
-                "hoverinfo": "skip",
-                "name": f"{name} +σ",
-            }
-        )
-        data.append(
-            {
-                "type": "scatter",
-                "mode": "lines",
-                "x": t,
-                "y": lower,
-                "fill": "tonexty",
-                "fillcolor": colour.replace("rgb", "rgba").replace(")", ",0.15)"),
-                "line": {"width": 0},
-                "hoverinfo": "skip",
-                "name": f"{name} ±σ",
-            }
-        )
+        if s.get(sig) is not None:
+            sg = _scaled(s[sig], k)
+            upper = [
+                None if e is None or q is None else e + q for e, q in zip(est, sg, strict=True)
+            ]
+            lower = [
+                None if e is None or q is None else e - q for e, q in zip(est, sg, strict=True)
+            ]
+            data.append(
+                {
+                    "type": "scatter",
+                    "mode": "lines",
+                    "x": t,
+                    "y": upper,
+                    "showlegend": False,
+                    "line": {"width": 0},
+                    "hoverinfo": "skip",
+                    "name": f"{name} +σ",
+                }
+            )
+            data.append(
+                {
+                    "type": "scatter",
+                    "mode": "lines",
+                    "x": t,
+                    "y": lower,
+                    "fill": "tonexty",
+                    "fillcolor": colour.replace("rgb", "rgba").replace(")", ",0.15)"),
+                    "line": {"width": 0},
+                    "hoverinfo": "skip",
+                    "name": f"{name} ±σ",
+                }
+            )
         data.append(
             {
                 "type": "scatter",
                 "mode": "lines",
                 "x": t,
                 "y": est,
-                "name": name,
+                "name": s.get(f"{key}_label", name),
                 "line": {"color": colour},
             }
         )
@@ -127,11 +154,12 @@ def sensor_statistic_figure(series: dict[str, Any], sensor: str) -> Figure:
         },
         {
             "type": "scatter",
-            "mode": "lines",
+            "mode": "lines" if len(tf) > 1 else "markers",
             "x": tf,
             "y": s["F_S"]["v"],
-            "name": "F_S (window)",
+            "name": "F_S (window)" if len(tf) > 1 else "F_S max (window)",
             "line": {"color": "#1565c0"},
+            "marker": {"symbol": "diamond", "size": 10, "color": "#1565c0"},
         },
         _hline(
             thr["degraded"],
@@ -166,18 +194,24 @@ def channel_statistic_figure(series: dict[str, Any], channel: str) -> Figure:
             "name": "β (max per bin)",
             "line": {"color": "#90a4ae", "width": 1},
         },
-        {
-            "type": "scatter",
-            "mode": "lines+markers",
-            "x": c["F"]["t"],
-            "y": c["F"]["v"],
-            "name": f"F (N = {c['N']})",
-            "line": {"color": "#1565c0"},
-            "marker": {"size": 3},
-        },
         _hline(c["gamma2"], f"γ² = {c['gamma2']:.3f}", STATE_COLOURS["degraded"], x0, x1),
         _hline(c["eta2"], f"η²_N = {c['eta2']:.3f}", STATE_COLOURS["failed"], x0, x1),
     ]
+    if c["F"]["t"]:
+        data.insert(
+            1,
+            {
+                "type": "scatter",
+                "mode": "lines+markers",
+                "x": c["F"]["t"],
+                "y": c["F"]["v"],
+                "name": f"F (N = {c['N']})",
+                "line": {"color": "#1565c0"},
+                "marker": {"size": 3},
+            },
+        )
+    if c.get("beta_gross") is not None:
+        data.append(_hline(c["beta_gross"], f"β_gross = {c['beta_gross']:.1f}", "#6d4c41", x0, x1))
     if c["glitches"]:
         data.append(
             {
@@ -247,3 +281,72 @@ def flight_figures(series: dict[str, Any]) -> dict[str, Figure]:
     for channel in series["channels"]:
         figs[f"channel_{channel}"] = channel_statistic_figure(series, channel)
     return figs
+
+
+def series_from_stored(columns: dict[str, Any], report: dict[str, Any]) -> dict[str, Any]:
+    """The figure input of :func:`flight_figures` from what the service stores for a flight.
+
+    ``columns`` are the decoded 1 s series of ``navhealth.flights.series`` (``t``,
+    ``beta_<channel>`` and ``beta_S_<sensor>`` as per-second maxima, ``bias_<sensor>`` the
+    smoothed mean per second) as lists; ``report`` is the flight's ``navhealth.report/1``.
+    The forward estimate and the estimates' σ are not stored: the estimate figure shows the
+    smoothed estimate with the a-priori ±σ band of the model used, the F_S figure the maximum
+    windowed F_S at its time (from the report's evidence).
+    """
+    t = list(columns.get("t") or [])
+    t0 = t[0] if t else 0.0
+    rel = [None if v is None else v - t0 for v in t]
+    model = report.get("model_used") or {}
+    tol = report.get("tolerances") or {}
+    sens_tol = ((tol.get("sensors") or {}).get("sensors")) or {}
+    out: dict[str, Any] = {"t": rel, "sensors": {}, "channels": {}}
+    for name, entry in (report.get("sensors") or {}).items():
+        if f"beta_S_{name}" not in columns:
+            continue
+        kind, ax = name.split("_")
+        axis = (model.get(kind) or {}).get(ax) or {}
+        thr = sens_tol.get(name) or {}
+        f_t, f_v = [], []
+        for ev in entry.get("evidence") or []:
+            if ev.get("statistic") == "F_S" and ev.get("t_s") is not None:
+                f_t, f_v = [ev["t_s"]], [ev["value"]]
+        if not f_t and entry.get("F_S_max") is not None:
+            f_t, f_v = [entry.get("first_violation_s") or 0.0], [entry["F_S_max"]]
+        s: dict[str, Any] = {
+            "est_s": columns.get(f"bias_{name}"),
+            "est_s_label": "smoothed (mean per s)",
+            "prior_band_sigma": axis.get("bias_sigma"),
+            "beta_S": {"t": rel, "v": list(columns[f"beta_S_{name}"])},
+            "F_S": {"t": f_t, "v": f_v},
+            "thresholds": {
+                "degraded": thr.get(
+                    "degraded", (entry.get("tolerances") or {}).get("F_S_degraded")
+                ),
+                "failed": thr.get("failed", (entry.get("tolerances") or {}).get("F_S_failed")),
+            },
+            "prior": {"tau_s": axis.get("tau_s") or 300.0, "sigma": axis.get("bias_sigma")},
+            "state": entry.get("state"),
+            "first_violation_s": entry.get("first_violation_s"),
+        }
+        acf = entry.get("acf")
+        if acf and acf.get("r"):
+            s["acf"] = {"dt_s": acf["dt_s"], "r": acf["r"]}
+        ident = entry.get("identified")
+        if isinstance(ident, dict) and ident.get("tau_s"):
+            s["identified"] = {"tau_s": ident["tau_s"], "sigma": ident.get("sigma")}
+        out["sensors"][name] = s
+    for name, entry in (report.get("channels") or {}).items():
+        if f"beta_{name}" not in columns:
+            continue
+        ct = entry.get("tolerances") or tol
+        out["channels"][name] = {
+            "beta": {"t": rel, "v": list(columns[f"beta_{name}"])},
+            "F": {"t": [], "v": []},
+            "gamma2": ct.get("gamma2", tol.get("gamma2")),
+            "eta2": ct.get("eta2_N", tol.get("eta2_N")),
+            "beta_gross": ct.get("beta_gross", tol.get("beta_gross")),
+            "N": ct.get("N", tol.get("N")),
+            "glitches": [g for g in report.get("glitches") or [] if g.get("channel") == name],
+            "state": entry.get("state"),
+        }
+    return out
