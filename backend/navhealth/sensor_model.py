@@ -111,6 +111,16 @@ PRESETS: dict[str, dict[str, Any]] = {
         "gnss": {"pos_sigma_m": [2.5, 2.5, 5.0], "vel_sigma_mps": [0.1, 0.1, 0.2]},
         "baro": {"bias_sigma_m": 10.0, "noise_m": 0.5},
     },
+    # consumer MEMS tuned on a real car drive (rtklibexplorer drive_0708, single-point GNSS
+    # with 10/30/60 s outages; checked on the held-out walk): docs/validation-real.md
+    "mems-consumer-tuned": {
+        "schema": SCHEMA,
+        "name": "mems-consumer-tuned",
+        "accel": _triad(0.1, 100.0, 2.0e-3),
+        "gyro": _triad(1.0e-3, 100.0, 1.75e-4),  # residual gyro bias ~0.06 deg/s
+        "gnss": {"pos_sigma_m": [2.5, 2.5, 5.0], "vel_sigma_mps": [0.1, 0.1, 0.2]},
+        "baro": {"bias_sigma_m": 10.0, "noise_m": 0.5},
+    },
     # industrial MEMS (ADIS16470 / Xsens MTi-600 class)
     "mems-industrial": {
         "schema": SCHEMA,
