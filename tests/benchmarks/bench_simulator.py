@@ -4,18 +4,23 @@ Rows: trajectory (``reference_flight``), sensor errors + GNSS/baro (``simulate_f
 given trajectory), write (``write_flightlog``), and the total against the 3 s target. The
 baseline, measured in the same run, is a naive Python-loop Gauss-Markov generator timed on a
 slice and scaled to the six axes x 360 001 samples that the vectorised generator produces.
+A second baseline times the previous writer's method on the same log: CPython ``repr`` of the
+nested lists for the CSV text, then a one-shot deflate per member (level 1).
 """
 
 from __future__ import annotations
 
+import io
 import math
 import tempfile
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from navhealth.flightlog import write_flightlog
+from navhealth.flightlog.writer import _tables
 from navhealth.simulation import gauss_markov, reference_flight, simulate_flight
 
 TARGET_S = 3.0
@@ -34,6 +39,20 @@ def _naive_gm(n: int, dt: float, sigma: float, tau: float, rng: np.random.Genera
     return out
 
 
+def _repr_write(log) -> None:
+    """The previous writer: repr-formatted CSV text, then ``writestr`` (deflate level 1)."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for name, v in _tables(log).items():
+            if isinstance(v, bytes):
+                blob = v
+            else:
+                names, matrix = v
+                body = repr(matrix.tolist())[2:-2].replace("], [", "\n").replace(", ", ",")
+                blob = (",".join(names) + "\n" + body + "\n").encode("ascii")
+            zf.writestr(zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0)), blob)
+
+
 def main() -> None:
     n = int(DURATION_S * IMU_HZ) + 1
     t0 = time.perf_counter()
@@ -47,6 +66,10 @@ def main() -> None:
         t3 = time.perf_counter()
         size_mb = out.stat().st_size / 1e6
     total = t3 - t0
+
+    r0 = time.perf_counter()
+    _repr_write(log)
+    t_repr = time.perf_counter() - r0
 
     # vectorised GM alone vs the naive loop (slice of 50 000 samples, scaled)
     rng = np.random.default_rng(1)
@@ -66,6 +89,10 @@ def main() -> None:
     print(f"{'reference_flight':<34}{t1 - t0:>12.3f}{'':>10}{'':>10}")
     print(f"{'simulate_flight (errors, aiding)':<34}{t2 - t1:>12.3f}{'':>10}{'':>10}")
     print(f"{'write_flightlog':<34}{t3 - t2:>12.3f}{'':>10}{'':>10}")
+    print(
+        f"{'  write, repr text (old, baseline)':<34}{t_repr:>12.3f}{'':>10}"
+        f"{(t3 - t2) / t_repr:>10.3f}"
+    )
     print(f"{'total generate + write':<34}{total:>12.3f}{TARGET_S:>10.1f}{total / TARGET_S:>10.2f}")
     print(f"{'GM 6 axes, lfilter':<34}{g1 - g0:>12.3f}{'':>10}{'':>10}")
     print(

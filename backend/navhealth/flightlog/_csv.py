@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._collect import Collector
+from ._kernels import MAX_CHARS, format_rows
 
 FloatArray = NDArray[np.float64]
 _BOM = b"\xef\xbb\xbf"
@@ -221,18 +222,41 @@ def parse_csv(
     return Table(columns, lines, reported)
 
 
-def format_csv(names: Sequence[str], matrix: FloatArray) -> bytes:
-    """CSV bytes (LF line ends) with repr-exact (shortest round-trip) float formatting.
+def format_rows_bytes(matrix: FloatArray) -> bytes:
+    """CSV rows (LF line ends, no header) of a finite float64 matrix, each value exact.
 
-    ``repr`` of a nested list formats every float with CPython's shortest round-trip repr in
-    C; the brackets and spaces are then replaced, so no Python loop runs per value.
+    Every value is written with Grisu2 digits (:mod:`._kernels`): a decimal string that a
+    correctly rounded parser reads back to the same float64, as short as CPython ``repr``
+    for all but about 0.1 % of values (then up to 17 digits), laid out like ``repr``.
+    """
+    m = np.ascontiguousarray(matrix, dtype=np.float64)
+    if not np.isfinite(m).all():
+        raise ValueError("cannot format non-finite values (format v1 forbids NaN and inf)")
+    out = np.empty(m.size * MAX_CHARS, dtype=np.uint8)
+    used = format_rows(m, m.view(np.uint64), out)
+    return out[:used].tobytes()
+
+
+def format_csv(names: Sequence[str], matrix: FloatArray) -> bytes:
+    """CSV bytes (header line, LF line ends) with exact round-trip float formatting.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Column names (the header).
+    matrix : (n, len(names)) array of float64
+        Finite values; the caller checks finiteness (the writer refuses NaN and inf).
+
+    Returns
+    -------
+    bytes
+        ASCII text; :func:`parse_csv` reads every value back bit for bit (see
+        :func:`format_rows_bytes`).
     """
     matrix = np.asarray(matrix, dtype=np.float64)
     if matrix.ndim != 2 or matrix.shape[1] != len(names):
         raise ValueError(f"need a ({len(names)},)-column matrix, got shape {matrix.shape}")
-    head = ",".join(names) + "\n"
+    head = (",".join(names) + "\n").encode("ascii")
     if matrix.shape[0] == 0:
-        return head.encode("ascii")
-    text = repr(matrix.tolist())
-    body = text[2:-2].replace("], [", "\n").replace(", ", ",")
-    return (head + body + "\n").encode("ascii")
+        return head
+    return head + format_rows_bytes(matrix)

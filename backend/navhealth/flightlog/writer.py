@@ -6,12 +6,14 @@ import json
 import os
 import tempfile
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import BinaryIO
 
 import numpy as np
 
-from ._csv import format_csv
+from ._csv import format_csv, format_rows_bytes
+from ._kernels import MAX_CHARS
 from .log import FlightLog
 from .manifest import manifest_to_dict
 from .reader import AIR_COLUMNS, AIR_OPTIONAL, GNSS_COLUMNS, GNSS_SIGMA, IMU_COLUMNS, TRUTH_COLUMNS
@@ -32,17 +34,15 @@ def _cols(*arrays: np.ndarray) -> np.ndarray:
     return m
 
 
-def members(log: FlightLog) -> dict[str, bytes]:
-    """The archive's members as bytes, in writing order (manifest, imu, gnss, air, truth).
-
-    The IMU is always written in increments form (``imu.kind`` "increments"): increments
-    cannot be turned back into the samples of a rate-form file exactly.
-    """
+def _tables(log: FlightLog) -> dict[str, bytes | tuple[tuple[str, ...], np.ndarray]]:
+    """The archive's members in writing order: manifest bytes, then (header, matrix) tables."""
     m = log.manifest
     doc = manifest_to_dict(m, imu_kind="increments")
-    out = {"manifest.json": (json.dumps(doc, indent=2, allow_nan=False) + "\n").encode("utf-8")}
+    out: dict[str, bytes | tuple[tuple[str, ...], np.ndarray]] = {
+        "manifest.json": (json.dumps(doc, indent=2, allow_nan=False) + "\n").encode("utf-8")
+    }
     imu = log.imu
-    out["imu.csv"] = format_csv(IMU_COLUMNS["increments"], _cols(imu.t, imu.dv, imu.dtheta))
+    out["imu.csv"] = (tuple(IMU_COLUMNS["increments"]), _cols(imu.t, imu.dv, imu.dtheta))
     g = log.gnss
     if (g.sigma_pos is None) != (g.sigma_vel is None):
         raise ValueError("gnss sigma_pos and sigma_vel come together (all six columns) or not")
@@ -51,17 +51,17 @@ def members(log: FlightLog) -> dict[str, bytes]:
     if g.sigma_pos is not None and g.sigma_vel is not None:
         names += GNSS_SIGMA
         arrays += [g.sigma_pos, g.sigma_vel]
-    out["gnss.csv"] = format_csv(names, _cols(*arrays))
+    out["gnss.csv"] = (names, _cols(*arrays))
     if log.air is not None:
         a = log.air
         names, arrays = AIR_COLUMNS, [a.t, a.baro_alt_m]
         if a.tas_mps is not None:
             names += AIR_OPTIONAL
             arrays.append(a.tas_mps)
-        out["air.csv"] = format_csv(names, _cols(*arrays))
+        out["air.csv"] = (names, _cols(*arrays))
     if log.truth is not None:
         tr = log.truth
-        out["truth.csv"] = format_csv(
+        out["truth.csv"] = (
             TRUTH_COLUMNS,
             _cols(
                 tr.t,
@@ -77,16 +77,78 @@ def members(log: FlightLog) -> dict[str, bytes]:
     return out
 
 
-def _write_zip(fh: BinaryIO, blobs: dict[str, bytes], compress: bool, level: int) -> None:
+def members(log: FlightLog) -> dict[str, bytes]:
+    """The archive's members as bytes, in writing order (manifest, imu, gnss, air, truth).
+
+    The IMU is always written in increments form (``imu.kind`` "increments"): increments
+    cannot be turned back into the samples of a rate-form file exactly.
+    """
+    return {
+        name: v if isinstance(v, bytes) else format_csv(v[0], v[1])
+        for name, v in _tables(log).items()
+    }
+
+
+#: rows formatted per chunk while the previous chunk is deflated (about 1.4 MB of IMU text)
+_CHUNK_ROWS = 20_000
+
+
+def _chunks(tables: dict[str, bytes | tuple[tuple[str, ...], np.ndarray]]):
+    """(member name, piece of its bytes) in order; CSV bodies in chunks of ``_CHUNK_ROWS``."""
+    for name, v in tables.items():
+        if isinstance(v, bytes):
+            yield name, v
+            continue
+        names, matrix = v
+        yield name, format_csv(names, matrix[:0])  # the header line
+        for start in range(0, matrix.shape[0], _CHUNK_ROWS):
+            yield name, format_rows_bytes(matrix[start : start + _CHUNK_ROWS])
+
+
+def _write_zip(
+    fh: BinaryIO,
+    tables: dict[str, bytes | tuple[tuple[str, ...], np.ndarray]],
+    compress: bool,
+    level: int,
+) -> None:
+    """Stream the members into a ZIP; the next chunk is formatted (numba, GIL released) in a
+    worker thread while zlib deflates and CRCs the current one (also without the GIL)."""
     method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
-    with zipfile.ZipFile(
-        fh, "w", compression=method, compresslevel=level if compress else None
-    ) as zf:
-        for name, blob in blobs.items():
-            info = zipfile.ZipInfo(name, date_time=_DATE)
-            info.compress_type = method
-            info.external_attr = 0o644 << 16
-            zf.writestr(info, blob, compress_type=method, compresslevel=level if compress else None)
+    lvl = level if compress else None
+    pieces = _chunks(tables)
+    with (
+        zipfile.ZipFile(fh, "w", compression=method, compresslevel=lvl) as zf,
+        ThreadPoolExecutor(max_workers=1) as pool,
+    ):
+        current: str | None = None
+        dest = None
+        nxt = pool.submit(next, pieces, None)
+        while True:
+            item = nxt.result()
+            if item is None:
+                break
+            nxt = pool.submit(next, pieces, None)
+            name, blob = item
+            if name != current:
+                if dest is not None:
+                    dest.close()
+                info = zipfile.ZipInfo(name, date_time=_DATE)
+                info.compress_type = method
+                info._compresslevel = lvl  # type: ignore[attr-defined]  # as writestr sets it
+                info.external_attr = 0o644 << 16
+                dest = zf.open(info, "w", force_zip64=len(blob) > 0 and _big(tables[name]))
+                current = name
+            assert dest is not None
+            dest.write(blob)
+        if dest is not None:
+            dest.close()
+
+
+def _big(v: bytes | tuple[tuple[str, ...], np.ndarray]) -> bool:
+    """Whether a member may exceed 2 GiB of text (ZIP64 must then be declared up front)."""
+    if isinstance(v, bytes):
+        return len(v) > 2**31 - 1
+    return v[1].size * MAX_CHARS > 2**31 - 1
 
 
 def write_flightlog(
@@ -113,11 +175,13 @@ def write_flightlog(
 
     Notes
     -----
-    Floats are written with the shortest representation that reads back to the same float64
-    (CPython ``repr``), so the round trip is exact. A log read from a rate-form file is
-    written in increments form. Non-finite values raise ``ValueError``.
+    Floats are written as decimal strings that read back to the same float64 (Grisu2 digits,
+    as short as CPython ``repr`` for all but about 0.1 % of values), so the round trip is
+    exact. CSV text is formatted in chunks in a worker thread while the previous chunk is
+    deflated, so writing overlaps formatting and compression on two cores. A log read from
+    a rate-form file is written in increments form. Non-finite values raise ``ValueError``.
     """
-    blobs = members(log)
+    blobs = _tables(log)
     if isinstance(path_or_file, str | Path):
         path = Path(path_or_file)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
