@@ -106,12 +106,9 @@ def test_181_gnss_flagged_at_the_autopilots_glitch_without_imu_blame(ardupilot18
     assert v["intervals_hit"] == f"{len(intervals)} of {len(intervals)}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="defect reported in docs/validation-real.md section 2: with the default options an "
-    "IMU sensor absorbs the GNSS fault and aiding_decisions explains the GNSS channels away",
-)
 def test_181_default_options_do_not_blame_an_imu_sensor(ardupilot181):
+    """Fixed after docs/validation-real.md section 2: position glitches in the violation span
+    attribute the sensors' statistics to the GNSS (diagnostics.decision.attribute_to_aiding)."""
     g, log, t0, intervals = ardupilot181
     from navhealth.cycle import analyze_flight
     from navhealth.sensor_model import load_model

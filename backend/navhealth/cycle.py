@@ -20,6 +20,7 @@ from navhealth.diagnostics.decision import (
     UnitDecision,
     advisories,
     aiding_decisions,
+    attribute_to_aiding,
     channel_state,
     refine_onsets,
     sensor_decisions,
@@ -278,7 +279,8 @@ def analyze_flight(
         if decisions[name].state != "serviceable"
     }
     refine_onsets(decisions, channel_states, window_s=window_s, corrections=corrections)
-    units = aiding_decisions(channel_states, decisions)
+    blamed = attribute_to_aiding(decisions, glitches, hours=hours, window_s=window_s)
+    units = aiding_decisions(channel_states, decisions, aiding_blamed=blamed)
     sensors: dict[str, Any] = {
         name: _sensor_entry(
             series[name], decisions[name], thresholds[name], float(np.mean(sm.est[:, s]))

@@ -235,11 +235,62 @@ def refine_onsets(
             d.first_violation_s = min(near + own)
 
 
+def attribute_to_aiding(
+    sensors: dict[str, UnitDecision],
+    glitches: list[dict[str, Any]],
+    *,
+    hours: float,
+    window_s: float,
+) -> bool:
+    """Blame the aiding source when GNSS position glitches overlap the sensors' violation.
+
+    An IMU sensor fault corrupts the INS position only through double integration, so its
+    position innovations grow smoothly and the filter (prior inflation) keeps tracking; gross
+    position outliers (beta above beta_gross) beyond the chance budget are the signature of
+    the GNSS itself (measured: none on any simulated IMU step up to 200 sigma, 695 on the real
+    ArduPilot GNSS fault of 181.BIN). When such glitches fall inside the violation span of
+    the blamed sensor, every sensor violation is taken as the aiding error smeared into the
+    estimates: the sensors become ``affected_by`` ``gnss``. Returns True when it did so.
+    """
+    pos = [g["t_s"] for g in glitches if g["channel"].startswith("gnss_pos")]
+    if len(pos) <= 2 + hours:
+        return False
+    primary = [d for d in sensors.values() if d.state != "serviceable" and not d.affected_by]
+    if not primary:
+        return False
+    hit = False
+    for d in primary:
+        lo, hi = d.violation_span_s or (d.first_violation_s or 0.0,) * 2
+        if any(lo - window_s <= t <= hi for t in pos):
+            hit = True
+    if not hit:
+        return False
+    for d in sensors.values():
+        if d.state != "serviceable" or d.affected_by:
+            d.evidence.append(
+                {
+                    "note": "explained by GNSS position glitches in the violation span",
+                    "state": d.state,
+                    "position_glitches": len(pos),
+                }
+            )
+            d.state = "serviceable"
+            d.affected_by = "gnss"
+            d.ambiguous = False
+    return True
+
+
 def aiding_decisions(
     channel_states: dict[str, tuple[str, float | None, list[dict[str, Any]]]],
     sensors: dict[str, UnitDecision],
+    *,
+    aiding_blamed: bool = False,
 ) -> dict[str, UnitDecision]:
-    """GNSS and baro unit states from their channels, unless a sensor explains them."""
+    """GNSS and baro unit states from their channels, unless a sensor explains them.
+
+    With ``aiding_blamed`` (see :func:`attribute_to_aiding`) the GNSS is at least ``failed``
+    when any of its channels is out of tolerance or glitching.
+    """
     imu_failed = any(d.state == "failed" for d in sensors.values())
     units: dict[str, UnitDecision] = {}
     for ch, (state, onset, evidence) in channel_states.items():
@@ -254,6 +305,8 @@ def aiding_decisions(
             dec.first_violation_s = onset
         elif state == dec.state and onset is not None and dec.first_violation_s is not None:
             dec.first_violation_s = min(dec.first_violation_s, onset)
+        if aiding_blamed and unit == "gnss" and state != "serviceable":
+            state = "failed"
         dec.state = _worst(dec.state, state)
         dec.evidence += [dict(e, channel=ch) for e in evidence]
     return units
@@ -278,7 +331,7 @@ def advisories(
             if d.state == "failed":
                 text = (
                     f"{label}{serial} out of tolerance{when}{stat}: inspect the antenna, "
-                    "cabling and receiver; the INS was unaided while it was rejected."
+                    "cabling and receiver; its fixes were down-weighted while out of tolerance."
                 )
             else:
                 text = (

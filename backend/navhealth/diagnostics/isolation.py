@@ -8,12 +8,13 @@ that lets that sensor carry a large, nearly constant error (sigma x WIDEN, tau =
 and the gain in the innovations' Gaussian log-likelihood over the nominal model is measured.
 The hypothesis that explains the data best is the failed sensor. Measured on 600 s flights with
 20-sigma steps (4 seeds x 4 faults on the coupled pairs): 16 of 16 right, with likelihood gains
-of 290-380 for accelerometer faults against 40-85 for the wrong hypothesis, and a margin of
-8-60 for gyro faults.
+of 330-470 for accelerometer faults against 54-107 for the wrong hypothesis, and a margin of
+8-55 for gyro faults.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -57,11 +58,20 @@ def likelihood_gains(
 ) -> dict[str, float]:
     """Log-likelihood gain of each candidate's fault hypothesis over the nominal model.
 
-    The hypothesis runs use no robust weighting, so that every innovation counts as observed.
+    The likelihood uses the nominal innovation variances, so the robust weighting of the
+    analysis (kept, so that the hypothesis runs track as the analysis did) does not enter it.
+    A hypothesis whose filter diverges scores -inf; when the nominal run itself diverges no
+    ranking is possible and the result is empty.
     """
-    opts = replace(options, robust="none", keep_covariance=False)
-    base = innovation_loglik(run_forward(log, model, opts))
-    return {
-        s: innovation_loglik(run_forward(log, fault_model(model, s), opts)) - base
-        for s in candidates
-    }
+    opts = replace(options, keep_covariance=False)
+    try:
+        base = innovation_loglik(run_forward(log, model, opts))
+    except ValueError:
+        return {}
+    out: dict[str, float] = {}
+    for s in candidates:
+        try:
+            out[s] = innovation_loglik(run_forward(log, fault_model(model, s), opts)) - base
+        except ValueError:
+            out[s] = -math.inf
+    return out

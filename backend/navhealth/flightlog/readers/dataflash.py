@@ -107,7 +107,20 @@ def read_dataflash(source: Path | bytes, limits: Limits) -> FlightLog:
                         new_gps = False
                         t, week, tow = float(m.T) * 1e-3, m.Week, m.TimeMS * 1e-3
                     gps.append(
-                        (t, m.Status, week, tow, m.Lat, m.Lng, m.Alt, m.Spd, m.GCrs, m.VZ, m.NSats)
+                        (
+                            t,
+                            m.Status,
+                            week,
+                            tow,
+                            m.Lat,
+                            m.Lng,
+                            m.Alt,
+                            m.Spd,
+                            m.GCrs,
+                            m.VZ,
+                            m.NSats,
+                            getattr(m, "HDop", math.nan),
+                        )
                     )
                 elif typ == "GPA":
                     if getattr(m, "I", 0) == 0:
@@ -167,6 +180,18 @@ def read_dataflash(source: Path | bytes, limits: Limits) -> FlightLog:
             sigp = np.column_stack([h, h, acc[:, 1]])
             sigv = np.column_stack([acc[:, 2]] * 3)
             extra["gnss_sigma_source"] = "GPA HAcc/VAcc/SAcc"
+    if sigp is None:
+        # No accuracy message (the 2014 layout): position from HDOP with a 2.5 m range error
+        # (floor 1.5 m horizontal, vertical 1.5 x horizontal), and 0.5 m/s for a velocity built
+        # from ground speed, course and climb rate at 5 Hz - measured against the autopilot's
+        # own EKF on 181.BIN it is off by 0.5-0.8 m/s RMS before any fault.
+        hdop = np.where(np.isfinite(g[:, 11]) & (g[:, 11] > 0), g[:, 11], 2.0)
+        h = np.maximum(2.5 * hdop / math.sqrt(2), 1.5)
+        sigp = np.column_stack([h, h, 1.5 * h])
+        sigv = np.full((len(g), 3), 0.5)
+        extra["gnss_sigma_source"] = (
+            "HDOP x 2.5 m (floor 1.5 m), velocity 0.5 m/s (speed/course, no accuracy message)"
+        )
     utc_offset = None
     valid_time = ok & (g[:, 2] > 0)
     if valid_time.any():
