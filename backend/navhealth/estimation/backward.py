@@ -12,7 +12,8 @@ error estimate ``-d_i`` applied, and the smoothed total sensor error is ``est_i 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,18 +29,48 @@ EPS_T = 0.01
 
 @dataclass
 class SmoothedFlight:
-    """Smoother output per epoch (axis 0) and state (axis 1)."""
+    """Smoother output per epoch (axis 0) and state (axis 1).
+
+    Stored: ``d``, ``diag Delta P`` and the triads' 3x3 blocks (float32); everything else is
+    derived on first use from them and the record, so a 10 h flight's result stays small.
+    """
 
     t: FloatArray  #: (E,) epoch times
     d: FloatArray  #: (E, n) x_{i|i} - x_{i|E}
     dP_diag: FloatArray  #: (E, n) diag of Delta P = P Lambda P
-    P_smooth_diag: FloatArray  #: (E, n) diag P_{i|E} = diag P_{i|i} - diag Delta P (>= 0)
-    testable: NDArray[np.bool_]  #: (E, n) Delta P_kk >= eps_t P_kk
-    beta_s: FloatArray  #: (E, n) d^2 / Delta P_kk where testable, NaN elsewhere
-    blocks: dict[str, FloatArray]  #: triad name -> (E, 3, 3) block of Delta P
-    nav: FloatArray  #: (E, 10) smoothed navigation state
-    est: FloatArray  #: (E, n - 9) smoothed total sensor errors
+    blocks: dict[str, NDArray[np.float32]]  #: triad name -> (E, 3, 3) block of Delta P
+    record: ForwardRecord = field(repr=False)
     eps_t: float = EPS_T
+
+    @cached_property
+    def P_smooth_diag(self) -> FloatArray:
+        """(E, n) diag P_{i|E} = diag P_{i|i} - diag Delta P (>= 0)."""
+        return np.maximum(self.record.P_diag - self.dP_diag, 0.0)
+
+    @cached_property
+    def testable(self) -> NDArray[np.bool_]:
+        """(E, n) testability guard Delta P_kk >= eps_t P_kk (ALGORITHMS 3.4)."""
+        dP = self.dP_diag
+        return (dP > 0.0) & (dP >= self.eps_t * self.record.P_diag)
+
+    @cached_property
+    def beta_s(self) -> FloatArray:
+        """(E, n) beta_S = d^2 / Delta P_kk where testable, NaN elsewhere."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(self.testable, self.d**2 / self.dP_diag, np.nan)
+
+    @cached_property
+    def nav(self) -> FloatArray:
+        """(E, 10) smoothed navigation state: the corrected one with -d applied."""
+        nav = self.record.nav.copy()
+        for i in range(len(nav)):
+            K.apply_correction(nav[i], -self.d[i])
+        return nav
+
+    @cached_property
+    def est(self) -> FloatArray:
+        """(E, n - 9) smoothed total sensor errors, est_i - d_i."""
+        return self.record.est - self.d[:, 9:]
 
 
 def smooth(record: ForwardRecord, *, eps_t: float = EPS_T) -> SmoothedFlight:
@@ -64,27 +95,16 @@ def smooth(record: ForwardRecord, *, eps_t: float = EPS_T) -> SmoothedFlight:
     block_start = np.array(list(triads.values()), dtype=np.int64)
     dx = np.zeros((E, n))
     dP = np.zeros((E, n))
-    blocks = np.zeros((E, len(block_start), 3, 3))
+    blocks = np.zeros((E, len(block_start), 3, 3), dtype=np.float32)
     K.ins_smooth(
         record.lin, record.nu, record.r_eff, record.s_a, record.used, record.lever_n,
         record.ci, record.cf, record.ckpt_U, record.ckpt_d, dx, dP, blocks, block_start,
     )  # fmt: skip
-    P = record.P_diag
-    testable = (dP > 0.0) & (dP >= eps_t * P)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        beta_s = np.where(testable, dx**2 / dP, np.nan)
-    nav = record.nav.copy()
-    for i in range(E):
-        K.apply_correction(nav[i], -dx[i])
     return SmoothedFlight(
         t=record.t,
         d=dx,
         dP_diag=dP,
-        P_smooth_diag=np.maximum(P - dP, 0.0),
-        testable=testable,
-        beta_s=beta_s,
         blocks={name: blocks[:, b] for b, name in enumerate(triads)},
-        nav=nav,
-        est=record.est - dx[:, 9:],
+        record=record,
         eps_t=eps_t,
     )

@@ -15,7 +15,8 @@ recursion does not depend on the data), then sweeps it backward. This costs one 
 covariance pass and saves ``n^2`` floats per epoch, which is what makes a 10 h flight at
 10 Hz with 22 states fit in well under 1 GB (about ``8 * (LIN + 3n + 9*7 + 15)`` bytes per
 epoch: 1.3 kB at n = 22, i.e. 0.05 GB per flight-hour at 10 Hz, against 0.28 GB per hour
-for full float64 U-D factors plus gains). ``ForwardRecord.nbytes`` reports the actual size.
+for full float64 U-D factors plus gains). What is only reported (variances, weights, beta, the
+pre-reset estimate) is kept in float32. ``ForwardRecord.nbytes`` reports the actual size.
 """
 
 from __future__ import annotations
@@ -127,19 +128,19 @@ class ForwardRecord:
     t: FloatArray  #: (E,) epoch times [s since start_utc]
     k: NDArray[np.int64]  #: (E,) IMU sample index of each epoch
     lin: FloatArray  #: (E, 24) linearisation of the step into epoch i
-    x: FloatArray  #: (E, n) x_{i|i} before the reset
+    x: NDArray[np.float32]  #: (E, n) x_{i|i} before the reset
     nav: FloatArray  #: (E, 10) corrected navigation state [lat, lon, h, v_n, q_nb]
     est: FloatArray  #: (E, n - 9) running sensor-error estimates after feedback
-    P_diag: FloatArray  #: (E, n) diag P_{i|i}
-    P_prior_diag: FloatArray  #: (E, n) diag P_{i|i-1}
+    P_diag: NDArray[np.float32]  #: (E, n) diag P_{i|i}
+    P_prior_diag: NDArray[np.float32]  #: (E, n) diag P_{i|i-1}
     lever_n: FloatArray  #: (E, 3) C_nb l at the measurement
     nu: FloatArray  #: (E, 7) innovations (NaN where no update)
-    r_nom: FloatArray  #: (E, 7) nominal variances
+    r_nom: NDArray[np.float32]  #: (E, 7) nominal variances
     r_eff: FloatArray  #: (E, 7) variances actually applied (r / w)
-    weight: FloatArray  #: (E, 7) robust weights
+    weight: NDArray[np.float32]  #: (E, 7) robust weights
     s_a: FloatArray  #: (E, 7) prior inflation factors (1 = none)
-    alpha: FloatArray  #: (E, 7) nominal innovation variances h P h' + r_nom
-    beta: FloatArray  #: (E, 7) nu^2 / alpha (nominal r, ALGORITHMS 1.3)
+    alpha: NDArray[np.float32]  #: (E, 7) nominal innovation variances h P h' + r_nom
+    beta: NDArray[np.float32]  #: (E, 7) nu^2 / alpha (nominal r, ALGORITHMS 1.3)
     used: NDArray[np.int8]  #: (E, 7) 1 where the channel updated the state
     t_meas: FloatArray  #: (E, 2) time of the GNSS fix and the baro sample used (NaN: none)
     ckpt_U: FloatArray  #: (C, n, n) prior U at checkpoint epochs
@@ -317,13 +318,17 @@ def run_forward(
     def zeros(*shape: int) -> FloatArray:
         return np.zeros(shape)
 
+    def zeros32(*shape: int) -> NDArray[np.float32]:
+        return np.zeros(shape, dtype=np.float32)
+
+    # Exact replay by the smoother needs lin, nu, r_eff, s_a, used, lever_n, the checkpoints
+    # (float64); what is only reported or tested (x, variances, weights, beta) is float32.
     rec: dict[str, Any] = dict(
-        lin=zeros(E, K.LIN_SIZE), x=zeros(E, n), nav=zeros(E, 10), est=zeros(E, n - 9),
-        P_diag=zeros(E, n), P_prior_diag=zeros(E, n), lever_n=zeros(E, 3), nu=zeros(E, m),
-        r_nom=zeros(E, m),
-        r_eff=zeros(E, m), weight=zeros(E, m), s_a=zeros(E, m), alpha=zeros(E, m),
-        beta=zeros(E, m), used=np.zeros((E, m), dtype=np.int8), t_meas=zeros(E, 2),
-        ckpt_U=zeros(C, n, n), ckpt_d=zeros(C, n),
+        lin=zeros(E, K.LIN_SIZE), x=zeros32(E, n), nav=zeros(E, 10), est=zeros(E, n - 9),
+        P_diag=zeros32(E, n), P_prior_diag=zeros32(E, n), lever_n=zeros(E, 3), nu=zeros(E, m),
+        r_nom=zeros32(E, m), r_eff=zeros(E, m), weight=zeros32(E, m), s_a=zeros(E, m),
+        alpha=zeros32(E, m), beta=zeros32(E, m), used=np.zeros((E, m), dtype=np.int8),
+        t_meas=zeros(E, 2), ckpt_U=zeros(C, n, n), ckpt_d=zeros(C, n),
     )  # fmt: skip
     E_full = E if options.keep_covariance else 0
     rec["U_post"], rec["d_post"] = zeros(E_full, n, n), zeros(E_full, n)
