@@ -25,9 +25,11 @@ from navhealth.simulation import simulate_flight
 
 from .sensors import STEP_S, WINDOW_S, sensor_series
 
-#: default false-alarm budgets per unit and flight-hour
+#: default false-alarm budgets per unit and flight-hour. ALGORITHMS 7 allows 1e-2 for degraded
+#: per unit; with seven units a flight would then show some degraded unit in ~7 % of healthy
+#: flight-hours, above the 5 % of flights issue 4 accepts, so the default is 4e-3 (~3 %).
 BUDGET_FAILED = 1e-3
-BUDGET_DEGRADED = 1e-2
+BUDGET_DEGRADED = 4e-3
 #: seeds of the calibration flights start here; tests and validations use seeds below 10000
 CALIBRATION_SEED0 = 900_000
 

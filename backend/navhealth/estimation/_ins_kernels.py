@@ -518,7 +518,11 @@ def ins_forward(
             # the window above gamma^2, which isolated outliers never reach (2.2 % under H0)
             # while a persistent, diverging misfit does.
             adapt = False
-            if ci[CI_ADAPTIVE] == 1 and window > 0:
+            # Only the velocity channels may trigger it: an IMU fault shows there first (one
+            # integration), while a GNSS position outage or jump shows in position only; an
+            # inflation driven by a burst of position outliers would let the INS follow them
+            # (measured: 78 m smoothed error after 2 s bursts of 50 m outliers).
+            if ci[CI_ADAPTIVE] == 1 and window > 0 and 3 <= j <= 5:
                 slot = win_n[j] % window
                 if win_n[j] >= window:
                     win_sum[j] -= win[j, slot]
