@@ -130,7 +130,8 @@ def correction_cusum(
     ``P_{i|i-1} - P_{i|i}``, independent between epochs. A step in the sensor's error makes
     the normalised corrections one-signed from its onset on; a two-sided CUSUM
     ``g <- max(0, g +- z - allowance)`` alarms when g exceeds ``limit`` (average run length
-    under H0 of order e^limit epochs), and the change point is the last epoch g was zero.
+    under H0 of order e^limit epochs), and the change point is the first epoch of the run that
+    led to the alarm (the one after g was last zero).
     The first ``skip_s`` seconds (initial convergence) are skipped. Returns (onset, alarm)
     times, one pair per alarm and sign, the CUSUM restarting after each alarm.
     """
@@ -147,6 +148,6 @@ def correction_cusum(
             if g == 0.0:
                 last0 = i
             elif g > limit:
-                out.append((float(t[last0]), float(t[i])))
+                out.append((float(t[min(last0 + 1, i)]), float(t[i])))
                 g, last0 = 0.0, i
     return sorted(out)
