@@ -283,6 +283,16 @@ def flight_figures(series: dict[str, Any]) -> dict[str, Figure]:
     return figs
 
 
+def _finite_points(t: list[Any], v: list[Any]) -> tuple[list[float], list[float]]:
+    """The (t, v) pairs where both are finite numbers."""
+    pts = [
+        (a, b)
+        for a, b in zip(t, v, strict=False)
+        if a is not None and b is not None and math.isfinite(a) and math.isfinite(b)
+    ]
+    return [a for a, _ in pts], [b for _, b in pts]
+
+
 def series_from_stored(columns: dict[str, Any], report: dict[str, Any]) -> dict[str, Any]:
     """The figure input of :func:`flight_figures` from what the service stores for a flight.
 
@@ -312,6 +322,8 @@ def series_from_stored(columns: dict[str, Any], report: dict[str, Any]) -> dict[
                 f_t, f_v = [ev["t_s"]], [ev["value"]]
         if not f_t and entry.get("F_S_max") is not None:
             f_t, f_v = [entry.get("first_violation_s") or 0.0], [entry["F_S_max"]]
+        if f"F_S_{name}" in columns:  # stored since the series carry the windowed F_S
+            f_t, f_v = _finite_points(rel, columns[f"F_S_{name}"])
         s: dict[str, Any] = {
             "est_s": columns.get(f"bias_{name}"),
             "est_s_label": "smoothed (mean per s)",
@@ -328,6 +340,10 @@ def series_from_stored(columns: dict[str, Any], report: dict[str, Any]) -> dict[
             "state": entry.get("state"),
             "first_violation_s": entry.get("first_violation_s"),
         }
+        if f"est_f_{name}" in columns:
+            s["est_f"] = columns[f"est_f_{name}"]
+            s["sigma_f"] = columns[f"sigma_f_{name}"]
+            s["sigma_s"] = columns[f"sigma_s_{name}"]
         acf = entry.get("acf")
         if acf and acf.get("r"):
             s["acf"] = {"dt_s": acf["dt_s"], "r": acf["r"]}
@@ -341,7 +357,11 @@ def series_from_stored(columns: dict[str, Any], report: dict[str, Any]) -> dict[
         ct = entry.get("tolerances") or tol
         out["channels"][name] = {
             "beta": {"t": rel, "v": list(columns[f"beta_{name}"])},
-            "F": {"t": [], "v": []},
+            "F": (
+                dict(zip(("t", "v"), _finite_points(rel, columns[f"F_{name}"]), strict=True))
+                if f"F_{name}" in columns
+                else {"t": [], "v": []}
+            ),
             "gamma2": ct.get("gamma2", tol.get("gamma2")),
             "eta2": ct.get("eta2_N", tol.get("eta2_N")),
             "beta_gross": ct.get("beta_gross", tol.get("beta_gross")),
