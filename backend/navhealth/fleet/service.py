@@ -221,6 +221,13 @@ def update_pooling(
         if not group:
             continue
         acfs = [ident.AcfEstimate.from_json(r.acf) for r in group]
+        # ACFs pool only on one lag grid; flights analysed with another model version were
+        # decimated differently (the grid follows the prior tau): keep the grid holding the
+        # most record time
+        grids: dict[float, list[Any]] = {}
+        for a in acfs:
+            grids.setdefault(round(a.dt_s, 6), []).append(a)
+        acfs = max(grids.values(), key=lambda g: sum(a.T_s for a in g))
         result = ident.pool(acfs, tau_prior_s=model.axis(sensor).tau_s)
         block = result.to_json() if result is not None else None
         row = session.scalar(
