@@ -186,13 +186,17 @@ def identify_sensors(
     for s, name in enumerate(SENSORS):
         axis = model.axis(name)
         k = 9 + s
-        mask = sm.P_smooth_diag[:, k] <= OBSERVABLE_RATIO * axis.bias_sigma**2
+        P = np.asarray(sm.P_smooth_diag[:, k], dtype=float)
+        mask = P <= OBSERVABLE_RATIO * axis.bias_sigma**2
         if t_fail is not None:
             mask &= rec.t < t_fail
-        smoothing_var = float(np.mean(sm.P_smooth_diag[mask, k])) if mask.any() else 0.0
+        # The smoothed estimate misses P_kk|E of the variance, and that missing part stays
+        # correlated (about the prior tau): add it back at every lag, not only at lag 0,
+        # or a weakly observable state reads a far too fast decay (docs/validation.md).
         ident, acf = identify(
-            sm.est[:, s], dt, tau_prior_s=axis.tau_s, mask=mask, smoothing_var=smoothing_var
-        )
+            sm.est[:, s], dt, tau_prior_s=axis.tau_s, mask=mask, smoothing_var=P,
+            sigma_prior=axis.bias_sigma, smoothing_error_tau_s=axis.tau_s,
+        )  # fmt: skip
         out[name] = (ident.to_json(), acf.to_json() if acf is not None else None, ident.reason)
     return out
 

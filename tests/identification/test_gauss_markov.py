@@ -157,3 +157,54 @@ def test_validation_of_arguments():
         identify(np.ones(10), 1.0, tau_prior_s=-1.0)
     with pytest.raises(ValueError):
         identify(np.ones(10), 1.0, tau_prior_s=10.0, bootstrap=5)
+
+
+def test_point_estimate_inside_its_interval():
+    """The median-unbiased point lies inside its belt interval, even on short records."""
+    from navhealth.identification import identify, simulate_gauss_markov
+
+    rng = np.random.default_rng(7)
+    for i, y in enumerate(simulate_gauss_markov(3600, 1.0, 1000.0, size=6, rng=rng)):
+        a, _ = identify(y, 1.0, tau_prior_s=300.0, seed=i, bootstrap=60)
+        if a.tau_s is None:
+            continue
+        lo, hi = a.tau_ci_s
+        assert lo <= a.tau_s and (hi is None or a.tau_s <= hi), (a.tau_s, a.tau_ci_s)
+        assert a.bootstrap["alpha_ls"] > 0
+
+
+def test_smoothing_error_correction_recovers_tau():
+    """Step-7 correction: an exact ACF R_x(m) - P exp(-m dt/tau_prior) (a smoothed estimate
+    missing a smoothing error that decorrelates like the prior) is fitted back to the true tau;
+    the uncorrected fit (sigma^2 = R_0 + P only) reads the missing variance as a fast decay."""
+    from navhealth.identification import AcfEstimate, fit_gauss_markov
+
+    dt, L, P = 6.0, 60, 0.4
+    m = np.arange(L + 1)
+    r = np.exp(-m * dt / 1000.0) - P * np.exp(-m * dt / 300.0)
+    acf = AcfEstimate(dt, L, r, np.full(L + 1, 600, np.int64), 3600.0, smoothing_var=P)
+    a = fit_gauss_markov(acf, tau_prior_s=300.0, bootstrap=0, smoothing_error_tau_s=300.0)
+    b = fit_gauss_markov(acf, tau_prior_s=300.0, bootstrap=0)
+    assert a.tau_s == pytest.approx(1000.0, rel=0.03)
+    assert a.sigma == pytest.approx(1.0, rel=1e-9)
+    assert b.tau_s < 300.0
+
+
+def test_correction_setting_travels_with_the_acf_to_pooling():
+    """identify(..., smoothing_error_tau_s) stores the setting; pool applies it by default."""
+    from navhealth.identification import AcfEstimate, pool, simulate_gauss_markov
+
+    rng = np.random.default_rng(11)
+    acfs = []
+    for y in simulate_gauss_markov(3600, 1.0, 1000.0, size=4, rng=rng):
+        _, a = identify(y, 1.0, tau_prior_s=300.0, smoothing_var=0.3, bootstrap=0,
+                        smoothing_error_tau_s=300.0)  # fmt: skip
+        acfs.append(AcfEstimate.from_json(a.to_json()))
+    assert all(a.smoothing_error_tau_s == 300.0 for a in acfs)
+    auto = pool(acfs, tau_prior_s=300.0, bootstrap=0)
+    explicit = pool(acfs, tau_prior_s=300.0, bootstrap=0, smoothing_error_tau_s=300.0)
+    plain = pool([AcfEstimate.from_json({**a.to_json(), "smoothing_error_tau_s": None})
+                  for a in acfs], tau_prior_s=300.0, bootstrap=0)  # fmt: skip
+    assert auto.tau_s == explicit.tau_s
+    assert "corrected" in auto.method and "corrected" not in plain.method
+    assert plain.tau_s != auto.tau_s

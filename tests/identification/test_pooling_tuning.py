@@ -52,7 +52,11 @@ def test_pooled_30_flight_hours_and_concatenation():
 
     a_ref = _fit_rows((num / den)[None], dt=6.0, Lcap=L, alpha_lo=1 / 36000, alpha_hi=1 / 6,
                       sv=0.0, alpha_prior=1 / 300)[0][0]  # fmt: skip
-    assert ident.alpha == pytest.approx(a_ref, rel=1e-12)
+    assert ident.bootstrap["alpha_ls"] == pytest.approx(a_ref, rel=1e-12)
+    # the reported point is the median-unbiased alpha: close to the LS value for 30 h, inside
+    # the interval by construction
+    assert ident.alpha == pytest.approx(a_ref, rel=0.1)
+    assert lo <= ident.tau_s <= hi
     # one independent record of the same total length: same precision, so the two estimates
     # differ by sd ~ sqrt(2) x 0.19 in ln tau (the pooled spread measured by bootstrap)
     y = gm(108_000, 1.0, 1000.0, 4.8e-7, rng=rng)[0]

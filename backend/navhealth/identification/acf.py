@@ -42,6 +42,9 @@ class AcfEstimate:
     mask_runs : tuple of int or None
         Run lengths of the usable-sample mask (valid, gap, valid, ...), first run valid;
         None when the usable samples form one stretch. Lets the bootstrap reproduce the gaps.
+    smoothing_error_tau_s : float or None
+        Correlation time assumed for the smoothing error when the record is fitted (set by
+        ``identify(..., smoothing_error_tau_s=...)``); pooling applies the same correction.
     """
 
     dt_s: float
@@ -51,6 +54,7 @@ class AcfEstimate:
     T_s: float
     smoothing_var: float = 0.0
     mask_runs: tuple[int, ...] | None = None
+    smoothing_error_tau_s: float | None = None
 
     @property
     def n_samples(self) -> int:
@@ -74,6 +78,9 @@ class AcfEstimate:
             "T_s": float(self.T_s),
             "smoothing_var": float(self.smoothing_var),
             "mask_runs": None if self.mask_runs is None else [int(v) for v in self.mask_runs],
+            "smoothing_error_tau_s": None
+            if self.smoothing_error_tau_s is None
+            else float(self.smoothing_error_tau_s),
         }
 
     @classmethod
@@ -86,6 +93,7 @@ class AcfEstimate:
             counts = np.asarray(d["counts"], dtype=np.int64)
             lags = int(d["lags"])
             runs = d.get("mask_runs")
+            tau_e = d.get("smoothing_error_tau_s")
             est = cls(
                 dt_s=float(d["dt_s"]),
                 lags=lags,
@@ -94,6 +102,7 @@ class AcfEstimate:
                 T_s=float(d["T_s"]),
                 smoothing_var=float(d.get("smoothing_var", 0.0)),
                 mask_runs=None if runs is None else tuple(int(v) for v in runs),
+                smoothing_error_tau_s=None if tau_e is None else float(tau_e),
             )
         except (KeyError, TypeError) as exc:
             raise ValueError(f"ACF estimate: missing or malformed field ({exc})") from None

@@ -28,6 +28,7 @@ records). With ``bootstrap=0`` the interval is alpha_hat +- 1.96 sqrt(2 alpha_ha
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Sequence
@@ -146,9 +147,10 @@ class _Design:
     alpha_floor: float
     T: float
     sv: float
+    m0: int = 0  # first lag of the fit; > 0: tail fit with a free amplitude
 
     @classmethod
-    def from_acfs(cls, acfs: Sequence[AcfEstimate]) -> _Design:
+    def from_acfs(cls, acfs: Sequence[AcfEstimate], skip_lags_s: float = 0.0) -> _Design:
         dt = acfs[0].dt_s
         Lmax = max(a.lags for a in acfs)
         counts = np.zeros(Lmax + 1, np.int64)
@@ -160,6 +162,7 @@ class _Design:
         T = float(sum(a.T_s for a in acfs))
         span = max(a.mask().size for a in acfs) * dt  # longest record, s
         sv = float(sum(a.smoothing_var * a.n_samples for a in acfs) / max(counts[0], 1))
+        m0 = int(math.ceil(skip_lags_s / dt - 1e-9)) if skip_lags_s > 0 else 0
         return cls(
             dt=dt,
             masks=[a.mask() for a in acfs],
@@ -171,6 +174,7 @@ class _Design:
             alpha_floor=FLOOR_RECORDS / span,
             T=T,
             sv=sv,
+            m0=m0,
         )
 
     def simulate(self, alpha: float, noise: list[NDArray[np.floating]], r0: float) -> NDArray:
@@ -194,6 +198,7 @@ class _Design:
             alpha_hi=self.alpha_hi,
             sv=self.sv,
             alpha_prior=alpha_prior,
+            m0=self.m0,
         )
 
 
@@ -206,8 +211,14 @@ def _fit_rows(
     alpha_hi: float,
     sv: float,
     alpha_prior: float,
+    m0: int = 0,
 ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """LS fit of s2 exp(-alpha m dt) to each row of R (N, >= Lcap+1): (alpha, s2, L, at_bound)."""
+    """LS fit of s2 exp(-alpha m dt) to each row of R (N, >= Lcap+1): (alpha, s2, L, at_bound).
+
+    ``m0 > 0`` (tail fit): only lags ``m0 <= m <= L`` enter, the amplitude is a free parameter
+    (variable projection, ``A(alpha) = sum R_m e_m / sum e_m^2``), and ``L >= m0 + 5``; the
+    returned s2 is still ``R_0 + sv`` (the sigma^2 estimate of step 7).
+    """
     R = np.atleast_2d(R)
     N = R.shape[0]
     r0, r1 = R[:, 0], R[:, 1]
@@ -216,12 +227,16 @@ def _fit_rows(
     rho = np.where(ok, r1 / np.where(ok, r0, 1.0), 0.5)
     a0 = np.where(ok, -np.log(rho) / dt, alpha_prior)  # lag-1 Yule-Walker start
     L = np.clip(np.rint(0.25 / (a0 * dt)), min(5, Lcap), Lcap).astype(np.int64)
+    if m0 > 0:  # tail fit: at least 5 lags beyond the skipped ones, up to the cap
+        L = np.clip(np.maximum(L, 4 * m0), min(m0 + 5, Lcap), Lcap).astype(np.int64)
     Lc = int(L.max())  # only the lags some row uses
     R = R[:, : Lc + 1].astype(float)
     m = np.arange(1, Lc + 1)
     t = m * dt  # lag times
-    W = m[None, :] <= L[:, None]
+    W = (m[None, :] <= L[:, None]) & (m[None, :] >= max(m0, 1))
     Rm = np.where(W, R[:, 1:], 0.0)
+    if m0 > 0:
+        return _fit_tail(Rm, W, t, s2, L, alpha_lo, alpha_hi)
 
     th = np.linspace(math.log(alpha_lo), math.log(alpha_hi), GRID)
     ag = np.exp(th)
@@ -259,6 +274,32 @@ def _fit_rows(
     return alpha, s2, L, at_bound
 
 
+def _fit_tail(
+    Rm: NDArray, W: NDArray, t: NDArray, s2: NDArray, L: NDArray, alpha_lo: float, alpha_hi: float
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Free-amplitude fit of A exp(-alpha t) on the masked lags W (variable projection).
+
+    F(alpha) = sum R_m^2 - (sum R_m e_m)^2 / sum e_m^2 on a ln-alpha grid (4 x GRID points),
+    then a parabolic step; no Gauss-Newton (the grid spacing is far below the spread).
+    """
+    N = Rm.shape[0]
+    th = np.linspace(math.log(alpha_lo), math.log(alpha_hi), 4 * GRID)
+    Eg = np.exp(-np.outer(t, np.exp(th)))  # (lags, grid)
+    cross = Rm @ Eg
+    geo = W.astype(float) @ (Eg**2)
+    F = -(np.where(cross > 0, cross, 0.0) ** 2) / np.maximum(geo, 1e-300)
+    j = np.argmin(F, axis=1)
+    at_bound = (j == 0) | (j == th.size - 1) | (F[np.arange(N), j] >= 0)
+    jc = np.clip(j, 1, th.size - 2)
+    rows = np.arange(N)
+    fm, f0, fp = F[rows, jc - 1], F[rows, jc], F[rows, jc + 1]
+    h = th[1] - th[0]
+    den = fm - 2.0 * f0 + fp
+    shift = np.where(den > 0, 0.5 * h * (fm - fp) / np.where(den > 0, den, 1.0), 0.0)
+    alpha = np.exp(np.where(at_bound, th[j], th[jc] + np.clip(shift, -h, h)))
+    return alpha, s2, L, at_bound
+
+
 def _belt(
     design: _Design, alpha_hat: float, r0: float, alpha_prior: float, B: int, seed: int
 ) -> dict[str, Any]:
@@ -279,9 +320,14 @@ def _belt(
         A[g] = design.estimate(design.simulate(math.exp(lg), noise, r0), alpha_prior)[0]
     qlo = np.maximum.accumulate(np.quantile(A, 0.025, axis=1))
     qhi = np.maximum.accumulate(np.quantile(A, 0.975, axis=1))
+    qmd = np.maximum.accumulate(np.quantile(A, 0.5, axis=1))
     at = int(np.flatnonzero(grid == la)[0])
     ramp = 1e-12 * np.arange(grid.size)  # strictly increasing for interpolation
     ylo, yhi = np.log(qlo) + ramp, np.log(qhi) + ramp
+    ymd = np.log(qmd) + ramp
+    # median-unbiased point estimate: q_0.5(alpha_mu) = alpha_hat, clipped to the belt's grid
+    # (lies inside the interval by construction: q_0.025 <= q_0.5 <= q_0.975)
+    a_mu = math.exp(float(np.interp(la, ymd, grid)))
     # lower alpha end: q_0.975(alpha_L) = alpha_hat; none below the floor -> tau unbounded
     if la <= yhi[0]:
         a_lower = None
@@ -297,6 +343,8 @@ def _belt(
         "upper_clipped": bool(upper_clipped),
         "alpha_sd": float(np.std(A[at], ddof=1)),
         "alpha_median": float(np.median(A[at])),
+        "alpha_median_unbiased": a_mu,
+        "alpha_ls": alpha_hat,
         "grid_alpha": np.exp(grid).tolist(),
     }
 
@@ -308,6 +356,8 @@ def _identify(
     sigma_prior: float | None,
     bootstrap: int,
     seed: int,
+    skip_lags_s: float = 0.0,
+    smoothing_error_tau_s: float | None = None,
 ) -> Identification:
     n_rec = len(acfs)
     method = "ls-acf+bootstrap-belt" if bootstrap > 0 else "ls-acf+record-length"
@@ -326,15 +376,30 @@ def _identify(
             n_rec,
             method,
         )
-    design = _Design.from_acfs(acfs)
-    if design.Lcap < 2:
+    design = _Design.from_acfs(acfs, skip_lags_s)
+    if design.m0 > 0:
+        method = method.replace("ls-acf", "ls-acf-tail")
+    if design.Lcap < max(2, design.m0 + 5):
         return _none("too few lags with valid products", T, n_rec, method)
     counts = np.maximum(design.counts[: design.Lcap + 1], 1)
     num = np.zeros(design.Lcap + 1)
+    lag_t = np.arange(design.Lcap + 1) * design.dt
+    corrected = False
     for a in acfs:
         k = min(a.lags, design.Lcap)
-        num[: k + 1] += a.r[: k + 1] * a.counts[: k + 1]
+        r = a.r[: k + 1]
+        tau_e = smoothing_error_tau_s if smoothing_error_tau_s is not None else (
+            a.smoothing_error_tau_s)  # fmt: skip
+        if tau_e is not None and a.smoothing_var > 0:
+            # step 7: R_x(m) = R_yhat(m) + R_e(m), R_e(m) ~ P_kk|E exp(-m dt / tau_e), per
+            # record; the corrected ACF is fitted (and bootstrapped) as a plain GM ACF
+            r = r + a.smoothing_var * np.exp(-lag_t[: k + 1] / tau_e)
+            corrected = True
+        num[: k + 1] += r * a.counts[: k + 1]
     R = num / counts  # pooled ACF, weighted by the number of products
+    if corrected:
+        design.sv = 0.0
+        method = method.replace("ls-acf", "ls-acf-corrected")
     r0 = float(R[0])
     if not r0 > 0:
         return _none("record is identically zero", T, n_rec, method)
@@ -353,6 +418,10 @@ def _identify(
         boot = _belt(design, alpha, r0, alpha_prior, int(bootstrap), seed)
         alpha_sd = boot["alpha_sd"]
         a_lower, a_upper = boot["alpha_lower"], boot["alpha_upper"]
+        # report the median-unbiased estimate (the LS value is kept in the bootstrap block);
+        # clipped into the interval, which also holds when the belt's grid was clipped
+        alpha = boot["alpha_median_unbiased"]
+        alpha = min(max(alpha, a_lower if a_lower is not None else 0.0), a_upper)
     else:
         alpha_sd = math.sqrt(2.0 * alpha / T)  # sd(alpha_hat) ~ sqrt(2 alpha / T)
         a_upper = alpha + Z95 * alpha_sd
@@ -405,6 +474,8 @@ def fit_gauss_markov(
     sigma_prior: float | None = None,
     bootstrap: int = 200,
     seed: int = 0,
+    skip_lags_s: float = 0.0,
+    smoothing_error_tau_s: float | None = None,
 ) -> Identification:
     """Fit sigma^2 exp(-alpha t) to one record's ACF, with a 95 % interval (ALGORITHMS 6.2 4-8).
 
@@ -421,15 +492,29 @@ def fit_gauss_markov(
         Replicates per belt point (0: the sqrt(2 alpha/T) normal interval instead).
     seed : int
         Seed of the bootstrap (results are reproducible).
+    skip_lags_s : float
+        Tail fit: lags shorter than this are left out and the amplitude is fitted freely
+        (for smoothed estimates of weakly observable states, whose short-lag ACF is flattened
+        by the smoother and whose lag-0 value misses the smoothing variance; see
+        ``identify``). 0 (default): the plain fit of ALGORITHMS 6.2.
+    smoothing_error_tau_s : float, optional
+        Correct the sample ACF for the smoothing error before fitting (ALGORITHMS 6.2 step 7):
+        ``R_x(m) = R_yhat(m) + R_e(m)`` with ``R_e(m) = mean P_kk|E exp(-m dt / tau_e)``, the
+        smoothing error of a weakly observable state decorrelating like the filter's own
+        (prior) model, ``tau_e = tau_prior``. Recommended for smoothed estimates (see
+        ``identify``). None (default): only sigma^2 = R_0 + mean P_kk|E (paper's variant).
 
     Returns
     -------
     Identification
-        ``tau_s is None`` with a ``reason`` when the record cannot support an estimate.
+        ``tau_s is None`` with a ``reason`` when the record cannot support an estimate. With a
+        bootstrap, ``tau_s`` is the median-unbiased estimate (the alpha whose bootstrap
+        median equals the least-squares alpha_hat), which always lies inside ``tau_ci_s``.
     """
     _check_prior(tau_prior_s, bootstrap)
     return _identify([acf], tau_prior_s=tau_prior_s, sigma_prior=sigma_prior,
-                     bootstrap=bootstrap, seed=seed)  # fmt: skip
+                     bootstrap=bootstrap, seed=seed, skip_lags_s=skip_lags_s,
+                     smoothing_error_tau_s=smoothing_error_tau_s)  # fmt: skip
 
 
 def decimation_factor(dt_s: float, tau_prior_s: float, per_tau: float = 50.0) -> int:
@@ -448,6 +533,8 @@ def identify(
     decimate: bool = True,
     bootstrap: int = 200,
     seed: int = 0,
+    skip_lags_s: float = 0.0,
+    smoothing_error_tau_s: float | None = None,
 ) -> tuple[Identification, AcfEstimate]:
     """Identify (tau, sigma) of one Gauss-Markov error from its smoothed estimates.
 
@@ -457,6 +544,13 @@ def identify(
     the fit uses). A decimated sample is usable when the original one is. ``smoothing_var``
     may be the per-sample P_kk|E (averaged over usable samples). Returns the identification
     and the ACF estimate (store it for pooling).
+
+    For smoothed estimates pass ``smoothing_error_tau_s = tau_prior`` (see
+    :func:`fit_gauss_markov`): the smoothed estimate of a weakly observable state misses the
+    smoothing error, which is correlated over about the prior's tau, not only at lag 0; the
+    plain fit with ``sigma^2 = R_0 + mean P_kk|E`` alone reads the missing variance as a fast
+    decay (tau far too short). ``skip_lags_s > 0`` selects the tail fit instead (lags below
+    it left out, free amplitude); it measured worse on gyros (docs/validation.md).
     """
     y = np.asarray(y, dtype=float)
     _check_prior(tau_prior_s, bootstrap)
@@ -478,9 +572,14 @@ def identify(
             raise ValueError(f"smoothing_var must be a scalar or shaped like y {y.shape}")
         sv = np.asarray(np.mean(sv))
     acf = sample_acf(y[::k], dt_s * k, mask=w, smoothing_var=float(sv))
+    if smoothing_error_tau_s is not None:
+        if not (np.isfinite(smoothing_error_tau_s) and smoothing_error_tau_s > 0):
+            raise ValueError(f"smoothing_error_tau_s must be > 0, got {smoothing_error_tau_s}")
+        acf = dataclasses.replace(acf, smoothing_error_tau_s=float(smoothing_error_tau_s))
     ident = fit_gauss_markov(
-        acf, tau_prior_s=tau_prior_s, sigma_prior=sigma_prior, bootstrap=bootstrap, seed=seed
-    )
+        acf, tau_prior_s=tau_prior_s, sigma_prior=sigma_prior, bootstrap=bootstrap, seed=seed,
+        skip_lags_s=skip_lags_s, smoothing_error_tau_s=smoothing_error_tau_s,
+    )  # fmt: skip
     return ident, acf
 
 

@@ -25,6 +25,8 @@ def pool(
     sigma_prior: float | None = None,
     bootstrap: int = 200,
     seed: int = 0,
+    skip_lags_s: float = 0.0,
+    smoothing_error_tau_s: float | None = None,
 ) -> Identification:
     """Identify (tau, sigma) from several records' ACF estimates of one sensor.
 
@@ -33,8 +35,9 @@ def pool(
     acfs : sequence of AcfEstimate
         One per flight, all on the same grid ``dt_s`` (e.g. from :func:`identify` with the same
         prior). Records without usable samples are skipped.
-    tau_prior_s, sigma_prior, bootstrap, seed
-        As for :func:`fit_gauss_markov`.
+    tau_prior_s, sigma_prior, bootstrap, seed, skip_lags_s, smoothing_error_tau_s
+        As for :func:`fit_gauss_markov`. ``smoothing_error_tau_s`` defaults to each record's
+        own value (``identify(..., smoothing_error_tau_s=...)``); the correction is per record.
 
     Returns
     -------
@@ -51,5 +54,6 @@ def pool(
     if not used:
         used = list(acfs[:1])
     return _identify(
-        used, tau_prior_s=tau_prior_s, sigma_prior=sigma_prior, bootstrap=bootstrap, seed=seed
-    )
+        used, tau_prior_s=tau_prior_s, sigma_prior=sigma_prior, bootstrap=bootstrap, seed=seed,
+        skip_lags_s=skip_lags_s, smoothing_error_tau_s=smoothing_error_tau_s,
+    )  # fmt: skip

@@ -1,0 +1,17 @@
+"""The validation studies, in the order they run and appear in docs/validation.md."""
+
+from studies import (
+    accuracy,
+    consistency,
+    failure_case,
+    false_alarms,
+    glitches,
+    identification,
+    sensitivity,
+)
+
+STUDIES = {
+    m.NAME: m
+    for m in (consistency, accuracy, false_alarms, failure_case, sensitivity, glitches,
+              identification)
+}  # fmt: skip

@@ -1,0 +1,348 @@
+"""Issue 4: identification of gyro-x tau, the paper's case (true 1000 s, prior 300 s)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from common import Check, Context, Section, pyplot, savefig, table
+
+NAME = "identification"
+TITLE = "Issue 4 — identification, the paper's case (gyro x: true tau 1000 s, prior 300 s)"
+SEED0 = 17000
+TAU_TRUE, TAU_PRIOR = 1000.0, 300.0
+SIGMAS = {"mid-grade": None, "0.5 deg/h": 2.42e-6}
+SENSORS = ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")
+SKIP_FRAC = 0.2  # tail fit: lags < 0.2 tau_prior left out
+OBS = 0.5  # the cycle's OBSERVABLE_RATIO
+METHODS = ("cycle", "corrected", "corrected_p", "tail", "truth")
+CHECKED = ("cycle", "corrected", "corrected_p")
+TUNE = "corrected_p"  # the proposed method; its pooled result tunes the model
+
+
+def _counts(quick: bool) -> tuple[int, int, int, float]:
+    """(flights per case, flights pooled, flights re-run with the tuned model, length)."""
+    return (3, 3, 1, 3600.0) if quick else (40, 30, 10, 3600.0)
+
+
+def plan(quick: bool) -> dict:
+    n, _, n_re, T = _counts(quick)
+    cases = 1 if quick else len(SIGMAS)
+    k = cases * (n + 2 * n_re)
+    return {"flights": k, "flight_s": T, "cpu_s": k * T / 3600 * 4.5 + (0 if quick else 60)}
+
+
+def models(sigma: float | None) -> tuple[dict, dict]:
+    from navhealth.sensor_model import preset
+
+    true, prior = preset("mid-grade"), preset("mid-grade")
+    true.gyro.x.tau_s = TAU_TRUE
+    if sigma is not None:
+        true.gyro.x.bias_sigma = prior.gyro.x.bias_sigma = sigma
+    return true.to_dict(), prior.to_dict()
+
+
+def _job(seed: int, T: float, sigma: float | None) -> dict:
+    """One flight: the cycle's identification, the tail fit, and the estimator on the truth."""
+    from navhealth.cycle import analyze_flight
+    from navhealth.identification import identify
+    from navhealth.sensor_model import parse_model
+    from navhealth.simulation import simulate_flight
+
+    tm, pm = (parse_model(m) for m in models(sigma))
+    log = simulate_flight(duration_s=T, seed=seed, true_model=tm, with_truth=True)
+    rep = analyze_flight(log, pm)
+    js = rep.to_json()
+    rec, sm = rep.record, rep.smoothed
+    dt = float(np.median(np.diff(rec.t)))
+    out = {m: {} for m in METHODS}
+    out.update(seed=seed, acf={})
+    for s, name in enumerate(SENSORS):
+        ax = pm.axis(name)
+        e = js["sensors"][name]
+        out["cycle"][name] = e.get("identified")
+        out["acf"][("cycle", name)] = e.get("acf")
+        P = sm.P_smooth_diag[:, 9 + s]
+        mask = P <= OBS * ax.bias_sigma**2
+        if e["state"] == "failed" and e.get("first_violation_s") is not None:
+            mask &= rec.t < e["first_violation_s"]
+        boot = 200 if name == "gyro_x" else 0
+        it, acf = identify(sm.est[:, s], dt, tau_prior_s=ax.tau_s, mask=mask, smoothing_var=P,
+                           bootstrap=boot, seed=seed, smoothing_error_tau_s=ax.tau_s)  # fmt: skip
+        out["corrected"][name] = it.to_json()
+        out["acf"][("corrected", name)] = acf.to_json()
+        p_rel = float(np.mean(P[mask])) / ax.bias_sigma**2 if mask.any() else 1.0
+        it, acf = identify(sm.est[:, s], dt, tau_prior_s=ax.tau_s, mask=mask, smoothing_var=P,
+                           bootstrap=boot, seed=seed,
+                           smoothing_error_tau_s=ax.tau_s * min(1.0, p_rel))  # fmt: skip
+        out["corrected_p"][name] = it.to_json()
+        out["acf"][("corrected_p", name)] = acf.to_json()
+        it, acf = identify(sm.est[:, s], dt, tau_prior_s=ax.tau_s, mask=mask, smoothing_var=P,
+                           bootstrap=boot, seed=seed, skip_lags_s=SKIP_FRAC * ax.tau_s)  # fmt: skip
+        out["tail"][name] = it.to_json()
+        out["acf"][("tail", name)] = acf.to_json()
+        truth = (log.truth.accel_err if s < 3 else log.truth.gyro_err)[rec.k, s % 3]
+        it, acf = identify(truth, dt, tau_prior_s=ax.tau_s, bootstrap=boot, seed=seed)
+        out["truth"][name] = it.to_json()
+        out["acf"][("truth", name)] = acf.to_json()
+    out["beta"] = _beta_stats(js, sm)
+    return out
+
+
+def _beta_stats(js: dict, sm) -> dict:
+    ch = js["channels"]
+    return {
+        "beta_mean": {c: v["beta_mean"] for c, v in ch.items()},
+        "exceed": {c: v["beta_exceed_fraction"] for c, v in ch.items()},
+        "beta_s_gx": float(np.nanmean(sm.beta_s[:, 12])),
+        "F_S_gx": js["sensors"]["gyro_x"]["F_S_max"],
+    }
+
+
+def _rerun(seed: int, T: float, sigma: float | None, model: dict) -> dict:
+    from navhealth.cycle import analyze_flight
+    from navhealth.sensor_model import parse_model
+    from navhealth.simulation import simulate_flight
+
+    tm = parse_model(models(sigma)[0])
+    log = simulate_flight(duration_s=T, seed=seed, true_model=tm)
+    rep = analyze_flight(log, parse_model(model))
+    return _beta_stats(rep.to_json(), rep.smoothed)
+
+
+def _covers(ident: dict | None, tau: float) -> bool:
+    if not ident or not ident.get("tau_ci_s"):
+        return False
+    lo, hi = ident["tau_ci_s"]
+    return lo <= tau and (hi is None or tau <= hi)
+
+
+def _fmt_ci(ident) -> str:
+    if ident is None or ident.tau_ci_s is None:
+        return "–"
+    lo, hi = ident.tau_ci_s
+    return f"[{lo:.0f}, {'∞' if hi is None else f'{hi:.0f}'}]"
+
+
+def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[list, str, dict]:
+    from navhealth.identification import AcfEstimate, pool, tune_model
+    from navhealth.sensor_model import parse_model
+
+    n, n_pool, n_re, T = _counts(ctx.quick)
+    res = ctx.map(_job, [(seed0 + i, T, sigma) for i in range(n)], f"identification {label}")
+    prior = parse_model(models(sigma)[1])
+    checks, lines, fig = [], [], {}
+    # per flight, gyro x
+    rows = []
+    for meth in METHODS:
+        ids = [r[meth]["gyro_x"] for r in res]
+        taus = np.array([i["tau_s"] if i else np.nan for i in ids], float)
+        cov = sum(_covers(i, TAU_TRUE) for i in ids)
+        unb = sum(bool(i and i.get("tau_ci_s") and i["tau_ci_s"][1] is None) for i in ids)
+        fig[meth] = taus
+        rows.append((meth, f"{cov}/{n}", int(np.sum(np.isnan(taus))), float(np.nanmedian(taus)),
+                     f"[{np.nanquantile(taus, 0.16):.0f}, {np.nanquantile(taus, 0.84):.0f}]",
+                     unb))  # fmt: skip
+    need = math.ceil(34 * n / 40)
+    for meth in CHECKED:
+        cov = sum(_covers(r[meth]["gyro_x"], TAU_TRUE) for r in res)
+        checks.append(
+            Check(
+                f"[{label}] per flight the 95 % interval covers the truth in >= 34 "
+                f"of 40 one-hour flights ({meth})",
+                cov >= need,
+                f"{cov}/{n}",
+            )
+        )
+    lines += [
+        f"**{label}** (gyro x sigma = {prior.gyro.x.bias_sigma:.3g} rad/s in truth and prior). "
+        f"Per flight, gyro x ({n} flights of {T:.0f} s): *cycle* = the report's `identified` "
+        "(current `cycle.identify_sensors`: plain fit, sigma^2 = R_0 + mean P_kk|E); "
+        "*corrected* = the proposed fit on the same smoothed estimate with the smoothing-error "
+        "correction of ALGORITHMS 6.2 step 7 (`smoothing_error_tau_s = tau_prior`); "
+        "*corrected_p* = the same with the smoothing error's correlation time shortened by "
+        "the information gained, `smoothing_error_tau_s = tau_prior * mean(P_kk|E)/sigma^2` "
+        "(for a Gauss-Markov state observed in white noise the smoothing error decorrelates at "
+        "rate alpha sigma^2/P_s); *tail* = "
+        f"tail fit (`skip_lags_s = {SKIP_FRAC} tau_prior`, free amplitude); *truth* = the same "
+        "estimator on the true Gauss-Markov error at the filter epochs (what the estimator can "
+        "do on the process itself).",
+        "",
+        table(["input", "interval covers 1000 s", "not identified", "median tau [s]",
+               "16–84 % tau [s]", "upper end unbounded"], rows),
+        "",
+    ]  # fmt: skip
+    # pooled over n_pool flights, all sensors
+    pooled: dict = {}
+    prow = []
+    for meth in METHODS:
+        for s in SENSORS:
+            acfs = [AcfEstimate.from_json(r["acf"][(meth, s)]) for r in res[:n_pool]
+                    if r["acf"].get((meth, s))]  # fmt: skip
+            tau_p = prior.axis(s).tau_s
+            skip = SKIP_FRAC * tau_p if meth == "tail" else 0.0
+            te = tau_p if meth == "corrected" else None  # corrected_p: stored per record
+            idn = None
+            if acfs:
+                idn = pool(acfs, tau_prior_s=tau_p, seed=1, skip_lags_s=skip,
+                           smoothing_error_tau_s=te)  # fmt: skip
+            pooled[(meth, s)] = idn
+            true_tau = TAU_TRUE if s == "gyro_x" else TAU_PRIOR
+            if idn is None or idn.tau_s is None:
+                prow.append((meth, s, true_tau, None, "–", None, None, idn and idn.reason))
+                continue
+            prow.append((meth, s, true_tau, idn.tau_s, _fmt_ci(idn),
+                         idn.tau_s / true_tau - 1.0,
+                         (idn.alpha_sd or 0) / idn.alpha if idn.alpha else None,
+                         idn.quality))  # fmt: skip
+    T_pool = n_pool * T
+    bound = math.sqrt(2 * TAU_TRUE / T_pool)
+    lines += [
+        f"Pooled over {n_pool} flights ({T_pool / 3600:.0f} flight-hours; sqrt(2 tau/T) = "
+        f"{bound:.3f} for tau = 1000 s, {math.sqrt(2 * TAU_PRIOR / T_pool):.3f} for 300 s):",
+        "",
+        table(["input", "sensor", "true tau [s]", "pooled tau [s]", "95 % interval [s]",
+               "tau/true - 1", "reported rel. sd(alpha)", "quality / reason"], prow),
+        "",
+    ]  # fmt: skip
+    for meth in CHECKED:
+        g = pooled[(meth, "gyro_x")]
+        rel = None if g is None or g.tau_s is None else g.tau_s / TAU_TRUE - 1
+        got = (
+            "not identified"
+            if rel is None
+            else f"{g.tau_s:.0f} s ({100 * rel:+.0f} %), interval {_fmt_ci(g)}"
+        )
+        checks.append(Check(f"[{label}] pooled over 30 flight-hours tau within +-35 % of 1000 s "
+                            f"({meth})", rel is not None and abs(rel) <= 0.35, got))  # fmt: skip
+    # tuning with the proposed (tail) pooled identification
+    from navhealth.identification import accept
+
+    idents = {s: pooled[(TUNE, s)] for s in SENSORS if pooled[(TUNE, s)] is not None}
+    tuned, dec = tune_model(prior, idents, flights=[f"SIM-{seed0 + i}" for i in range(n_pool)])
+    others_ok = []
+    for s in SENSORS:
+        if s == "gyro_x":
+            continue
+        for meth in CHECKED:
+            idn = pooled[(meth, s)]
+            if idn is None:
+                others_ok.append((meth, s, True, "no ACF"))
+                continue
+            adopted, why = accept(idn, tau_prior_s=TAU_PRIOR)
+            cov = (
+                idn.tau_ci_s is not None
+                and idn.tau_ci_s[0] <= TAU_PRIOR
+                and (idn.tau_ci_s[1] is None or TAU_PRIOR <= idn.tau_ci_s[1])
+            )
+            others_ok.append((meth, s, (not adopted) or cov, why))
+    for meth in CHECKED:
+        bad = [f"{s} ({w})" for m, s, ok, w in others_ok if m == meth and not ok]
+        checks.append(Check(f"[{label}] every other axis (true = model = 300 s) either not "
+                            f"adopted or its pooled interval covers 300 s ({meth})", not bad,
+                            "; ".join(bad) or "all five axes"))  # fmt: skip
+    lines += [
+        f"Tuning (`tune_model`, k_sd = 2) from the pooled *{TUNE}* identifications: "
+        + ", ".join(
+            f"{s}: {'adopted' if e['adopted'] else 'kept'} (tau {tuned.axis(s).tau_s:.0f} s)"
+            for s, e in dec.items()
+        ),
+        "",
+    ]
+    # re-run with the tuned model vs the prior model, same seeds
+    re_seeds = [seed0 + n + 100 + i for i in range(n_re)]
+    tdict = tuned.to_dict()
+    pdict = prior.to_dict()
+    runs = ctx.map(_rerun, [(sd, T, sigma, m) for m in (pdict, tdict) for sd in re_seeds],
+                   f"re-run {label}")  # fmt: skip
+    before, after = runs[:n_re], runs[n_re:]
+
+    def agg(rs, key, sub=None):
+        v = [r[key] if sub is None else r[key][sub] for r in rs]
+        return float(np.mean([x for x in v if x is not None]))
+
+    chans = sorted(before[0]["beta_mean"])
+    brow = [(c, agg(before, "beta_mean", c), agg(after, "beta_mean", c),
+             agg(before, "exceed", c), agg(after, "exceed", c)) for c in chans]  # fmt: skip
+    brow.append(("gyro_x beta_S (backward)", agg(before, "beta_s_gx"), agg(after, "beta_s_gx"),
+                 None, None))  # fmt: skip
+    brow.append(("gyro_x max F_S", agg(before, "F_S_gx"), agg(after, "F_S_gx"), None, None))
+    d_before = sum(abs(agg(before, "beta_mean", c) - 1) for c in chans)
+    d_after = sum(abs(agg(after, "beta_mean", c) - 1) for c in chans)
+    gx_b, gx_a = abs(agg(before, "beta_s_gx") - 1), abs(agg(after, "beta_s_gx") - 1)
+    checks.append(Check(f"[{label}] after tuning, re-running with the tuned model brings the "
+                        "beta statistics closer to nominal",
+                        d_after <= d_before and gx_a <= gx_b,
+                        f"sum |mean beta - 1| over channels {d_before:.4f} -> {d_after:.4f}; "
+                        f"gyro_x |mean beta_S - 1| {gx_b:.3f} -> {gx_a:.3f}"))  # fmt: skip
+    lines += [
+        f"Beta statistics on {n_re} fresh flights (seeds {re_seeds[0]}–{re_seeds[-1]}) flown with "
+        "the prior model and with the tuned model:",
+        "",
+        table(["statistic", "mean beta, prior model", "mean beta, tuned model",
+               "exceedance, prior", "exceedance, tuned"], brow),
+        "",
+    ]  # fmt: skip
+    return checks, "\n".join(lines), fig
+
+
+def run(ctx: Context) -> Section:
+    from navhealth.identification import validate_identification
+
+    checks, parts, figs = [], [], {}
+    cases = list(SIGMAS.items())[:1] if ctx.quick else list(SIGMAS.items())
+    for i, (label, sigma) in enumerate(cases):
+        c, text, fig = _case(ctx, label, sigma, SEED0 + 1000 * i)
+        checks += c
+        parts.append(text)
+        figs[label] = fig
+    if not ctx.quick:  # the estimator alone on exact Gauss-Markov records
+        v = validate_identification(n_records=100, n_pools=10)
+        rows = [(k, v[k]["coverage"], v[k]["median_tau_s"], str([round(x) for x in
+                 v[k]["tau_16_84_s"]]), v[k]["rel_sd_alpha"], v[k]["bound_sqrt_2tau_T"])
+                for k in ("T=3.6tau", "T=20tau")]  # fmt: skip
+        p = v["pooled_30x1h"]
+        parts.append("\n".join([
+            "The estimator alone (`validate_identification`, exact Gauss-Markov records, "
+            "tau = 1000 s, dt = 1 s, 100 records; point estimate median-unbiased):",
+            "",
+            table(["record", "95 % coverage", "median tau [s]", "16–84 % [s]",
+                   "rel. sd(alpha)", "sqrt(2 tau/T)"], rows),
+            "",
+            f"Pooled 30 x 1 h ({p['pools']} pools): mean rel. error {p['rel_error_mean']:+.3f}, "
+            f"sd {p['rel_error_sd']:.3f} (bound sqrt(2 tau/T) = {p['bound_sqrt_2tau_T']:.3f}), "
+            f"max |rel. error| {p['max_abs_rel_error']:.3f}, coverage {p['coverage']:.2f}.",
+        ]))  # fmt: skip
+    plt = pyplot()
+    if plt is not None:
+        fig, axs = plt.subplots(1, len(figs), figsize=(4.5 * len(figs), 3.2), squeeze=False)
+        for ax, (label, f) in zip(axs[0], figs.items(), strict=True):
+            bins = np.logspace(1, 5, 33)
+            for meth, taus in f.items():
+                ax.hist(taus[np.isfinite(taus)], bins=bins, histtype="step", label=meth)
+            ax.axvline(TAU_TRUE, color="k", ls="--", lw=0.8)
+            ax.set(xscale="log", xlabel="identified tau, gyro x [s]", title=label)
+            ax.legend(fontsize=8)
+        fig.tight_layout()
+        parts.append(savefig(fig, ctx, "identification_tau"))
+    n, *_ = _counts(ctx.quick)
+    notes = (
+        "The cycle's current identification (`cycle.identify_sensors`: plain fit with "
+        "sigma^2 = R_0 + mean P_kk|E on the smoothed estimate) adds the smoothing variance at "
+        "lag 0 only, but the smoothing error of a weakly observable state (mean P_kk|E about "
+        "0.4 sigma^2 for the horizontal gyros) is correlated over tens to hundreds of seconds, "
+        "so the fit reads the missing variance as a fast decay and its intervals are mostly "
+        "unbounded above (never adopted). Both corrections add a modelled smoothing-error ACF "
+        "R_e(m) = P exp(-t/tau_e) at every lag (ALGORITHMS 6.2 step 7). With tau_e = tau_prior "
+        "(*corrected*) the paper's gyro x is found within the +-35 % bound, but R_e is "
+        "over-estimated at long lags on the correctly modelled weakly observable axes, whose "
+        "tau then comes out too long and is adopted; with tau_e = tau_prior P/sigma^2 "
+        "(*corrected_p*) the other axes are right and gyro x comes out too short. The exact "
+        "R_e(m) = mean_l [C_l ... C_{l+m-1} P_{l+m|E}]_kk needs the smoother's gains, which "
+        "the smoother does not export. Point estimates are median-unbiased (inside their "
+        "intervals). The *truth* rows show what the estimator achieves on the process itself."
+    )
+    n_flights = len(cases) * (n + 2 * _counts(ctx.quick)[2])
+    return Section(NAME, TITLE, "\n\n".join(parts), checks,
+                   seeds=f"{SEED0}–{SEED0 + 1000 * (len(cases) - 1) + n + 200}",
+                   flight_hours=n_flights * _counts(ctx.quick)[3] / 3600, notes=notes)  # fmt: skip
