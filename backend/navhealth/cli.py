@@ -24,13 +24,13 @@ def _progress(msg: str) -> None:
 
 
 def _read_log(path: str):  # noqa: ANN202 - FlightLog, imported lazily
-    from navhealth.flightlog import FlightLogError, read_flightlog
+    from navhealth.flightlog import FlightLogError, read_any
 
     p = Path(path)
     if not p.is_file():
         raise CliError(f"{path}: no such file")
     try:
-        return read_flightlog(p)
+        return read_any(p)  # any supported format, detected by content
     except FlightLogError as exc:
         raise CliError(f"{path}: not a valid flight log\n{exc}") from None
 

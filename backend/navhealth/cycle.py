@@ -82,6 +82,8 @@ class Report:
                 "duration_s": self.log.duration_s,
                 "imu_serial": m.imu_serial,
                 "gnss_serial": m.gnss_serial,
+                "source_format": m.extra.get("source_format", "navhealth.flightlog/1"),
+                "height_reference": m.height_reference,
                 "channels": self.channels,
                 "sensors": self.sensors,
                 "glitches": self.glitches,

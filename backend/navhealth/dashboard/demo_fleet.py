@@ -47,7 +47,7 @@ def demo_plan() -> Any:
     for j in range(10, N_FLIGHTS):
         faults[(1, j)] = ["accel_x:step:300:40sigma"]
     faults[(2, 4)] = ["gnss_pos:spikes:400:60:10"]
-    faults[(2, 9)] = ["gnss_pos:spikes:700:60:10", "gnss_pos:spikes:800:60:10"]
+    faults[(2, 9)] = ["gnss_pos:spikes:700:60:10", "gnss_pos:spikes:1100:60:10"]
     for k, j in enumerate(range(5, REPLACED_AT)):
         faults[(REPLACED_TAIL, j)] = [f"accel_y:ramp:300:{(k + 1) * 2e-6}"]
     ageing = {
@@ -61,7 +61,7 @@ def demo_plan() -> Any:
     return FleetPlan(
         n_tails=N_TAILS,
         n_flights=N_FLIGHTS,
-        duration_s=(900.0, 1500.0),  # short flights: the whole demo seeds in a few minutes
+        duration_s=(1200.0, 2400.0),  # 20-40 min flights (issue 6): seeding takes minutes
         seed=2026,
         ageing=ageing,
         faults=faults,

@@ -93,9 +93,14 @@ def read_any(
     """
     path, head = _head(source)
     data: Path | bytes = path if path is not None else head
-    for _name, sniff, read in READERS:
+    for name, sniff, read in READERS:
         if sniff(head, path):
             log = read(data, limits)
+            if "source_format" not in log.manifest.extra:  # the report names the format
+                extra = dict(log.manifest.extra, source_format=name)
+                log = dataclasses.replace(
+                    log, manifest=dataclasses.replace(log.manifest, extra=extra)
+                )
             return _apply_overrides(log, tail=tail, flight_id=flight_id, start_utc=start_utc)
     raise FlightLogError(
         [
