@@ -115,3 +115,29 @@ def test_181_default_options_do_not_blame_an_imu_sensor(ardupilot181):
 
     v = g.verdict(analyze_flight(log, load_model("mems-consumer")), intervals, t0)
     assert v["imu_blamed"] == [] and v["gnss_state"] == "failed"
+
+
+def test_px4_sample_log_end_to_end_and_indoor_log_refused():
+    """docs/validation-real.md section 4: the 6.5 s pyulog sample runs through the cycle (no
+    sensor statistics possible: shorter than one window); the no-fix indoor log is refused."""
+    import study_px4 as p
+
+    a = p.analyse(p.LOGS[0])
+    assert a["T"] == pytest.approx(6.5, abs=0.1) and a["n_gnss"] == 32
+    assert a["summary"]["state"] == "serviceable"
+    assert all(v["F_S_max"] is None for v in a["sensors"].values())  # T < window
+    assert all(v["identified"] != "identified" for v in a["sensors"].values())  # T << 2 tau
+    c = p.analyse(p.LOGS[2])
+    assert "lacks usable GNSS fixes" in c["error"]
+
+
+def test_ansfl_unit1_path1_gyro_biases_match_truth_implied():
+    """docs/validation-real.md section 5 (path 1, unit 1): the cycle's horizontal gyro biases
+    agree with the DJI-record-implied ones within 2 combined sigma."""
+    import study_ansfl as a
+
+    r = a.compare(1, 1, a.model_for_ansfl())
+    assert r["T"] == pytest.approx(24.0, abs=0.1)
+    for s in ("gyro_x", "gyro_y"):
+        assert abs(r["rows"][s]["z"]) <= 2.0, (s, r["rows"][s])
+        assert r["rows"][s]["sigma_ratio"] < 0.5  # observed, not the prior

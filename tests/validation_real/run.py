@@ -25,12 +25,14 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 sys.path.insert(0, str(HERE))
 
+import study_ansfl  # noqa: E402
 import study_fleet  # noqa: E402
 import study_glitch181  # noqa: E402
+import study_px4  # noqa: E402
 import study_rtklib  # noqa: E402
 from vr_common import DATA, have_data  # noqa: E402
 
-STUDIES = {m.NAME: m for m in (study_rtklib, study_glitch181, study_fleet)}
+STUDIES = {m.NAME: m for m in (study_rtklib, study_glitch181, study_fleet, study_px4, study_ansfl)}
 
 INTRO = """# NavHealth — validation on real flight logs
 
@@ -50,9 +52,6 @@ Checks: {summary}.
 NOT_COVERED = """
 ## Not covered here
 
-- The issue also lists PX4 ULog samples end to end and the ansfl quadrotor per-IMU bias
-  comparison; this runner does not do them yet (the readers are tested on those files in
-  tests/flightlog).
 - No study has an independent attitude reference (none of these logs carries one).
 """
 
