@@ -34,6 +34,9 @@ test: $(STAMP)
 
 ## bench: speed targets, each printed against a baseline measured in the same run
 bench: $(STAMP)
+	@if [ -z "$$NAVHEALTH_TEST_DATABASE_URL" ] && command -v pg_isready >/dev/null \
+	    && pg_isready -q -h 127.0.0.1 -p 5432; then \
+	  export NAVHEALTH_TEST_DATABASE_URL="postgresql+psycopg://postgres@127.0.0.1:5432/test"; fi; \
 	$(PY) tests/benchmarks/run.py
 
 ## validate: long Monte-Carlo validations; rewrites docs/validation.md
