@@ -34,7 +34,10 @@ def analyse(rel: str, model=None) -> dict:
         log = read_any(path)
     except Exception as e:  # the reader's FlightLogError: reported, not raised
         return {"file": rel, "error": str(e)}
-    rep = analyze_flight(log, model)
+    try:
+        rep = analyze_flight(log, model)
+    except ValueError as e:  # the cycle refuses what it cannot analyse (e.g. a sparse IMU)
+        return {"file": rel, "error": str(e), "T": log.duration_s, "n_imu": len(log.imu.t)}
     P = rep.smoothed.P_smooth_diag
     out = {
         "file": rel,

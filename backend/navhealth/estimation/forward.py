@@ -41,6 +41,10 @@ FloatArray = NDArray[np.float64]
 #: gamma^2 = 1 + 3 sqrt(2): the instantaneous tolerance of beta (ALGORITHMS 4)
 GAMMA2 = 1.0 + 3.0 * math.sqrt(2.0)
 
+#: the mechanization integrates increments; below this rate a maneuvering flight's motion is
+#: not resolved (PX4's reduced-rate sensor_combined at 8.6 Hz made the INS diverge at once)
+MIN_IMU_HZ = 20.0
+
 _ROBUST_MODES = {
     "none": MODE_NONE,
     "huber": MODE_HUBER,
@@ -264,6 +268,13 @@ def run_forward(
         raise ValueError("the flight has fewer than 3 IMU samples")
     if len(gnss.t) == 0:
         raise ValueError("the flight has no GNSS fixes: nothing to aid the INS with")
+    dt_imu = float(np.median(np.diff(imu.t)))
+    if dt_imu > 1.0 / MIN_IMU_HZ:
+        raise ValueError(
+            f"the IMU is recorded at {1.0 / dt_imu:.3g} Hz, too sparse for strapdown "
+            f"integration (at least {MIN_IMU_HZ:g} Hz is needed; a logger's reduced-rate "
+            "profile keeps averages of a few milliseconds, not the motion in between)"
+        )
     has_air = log.air is not None and len(log.air.t) > 0
     use_baro = has_air if options.baro is None else (bool(options.baro) and has_air)
     layout = StateLayout(scale_factors=options.scale_factors, baro_bias=use_baro)
