@@ -79,7 +79,8 @@ def run(ctx) -> Section:
     rows = []
     for r in res:
         if "error" in r:
-            rows.append([r["file"], "—", "—", "—", "reader refuses: " + r["error"].split("\n")[-1]])
+            who = "cycle refuses: " if "T" in r else "reader refuses: "
+            rows.append([r["file"], "—", "—", "—", who + r["error"].split("\n")[-1]])
             continue
         rows.append(
             [
@@ -135,12 +136,9 @@ def run(ctx) -> Section:
         f"(β̄ {fmt(a['channels']['gnss_vel_d'][0])}) is the ~1 s hop.\n"
         "- esc_status_log: the logging profile kept `sensor_combined` at ~8.6 Hz (each record a "
         "~4 ms average taken every ~100 ms, |acc| mean 13.8 m/s² from vibration). Increments "
-        "built from it are not the vehicle's motion, so the INS diverges within a second and "
-        f"every GNSS channel fails (β̄ pos_n {fmt(b['channels']['gnss_pos_n'][0])}, vel_d "
-        f"{fmt(b['channels']['gnss_vel_d'][0])}): the cycle blames the **GNSS** for what is an "
-        "under-sampled IMU record. **Defect (reader/validation, not fixed here):** a "
-        "`sensor_combined` whose integral_dt covers only a few % of the sample interval should "
-        "be refused (or at least flagged) instead of being integrated.\n"
+        "built from it are not the vehicle's motion: before, the INS diverged within a second "
+        "and the cycle blamed the GNSS; now the cycle refuses an IMU below 20 Hz with the "
+        f"reason ({b.get('error', 'analysed')!s:.160}).\n"
         "- quadrotor_local: indoor, no fix on any of 926 GNSS records: refused with the reader's "
         "error above (IMU-only statistics are not part of the cycle).\n"
     )
@@ -148,5 +146,7 @@ def run(ctx) -> Section:
         ("px4: sample_log_small analysed, no sensor failed", a.get("summary", {}).get("state")
          == "serviceable"),
         ("px4: quadrotor_local (no GNSS fix) refused with a reader error", "error" in res[2]),
+        ("px4: esc_status_log (8.6 Hz IMU) refused by the cycle with its reason",
+         "too sparse" in b.get("error", "")),
     ]  # fmt: skip
     return Section(NAME, "\n".join(md), {"results": res, "runtime_s": time.time() - t0}, checks)
