@@ -30,6 +30,7 @@ from fastapi.responses import (
     Response,
 )
 from jinja2 import Environment, FileSystemLoader, select_autoescape
+from markupsafe import Markup, escape
 from starlette.concurrency import run_in_threadpool
 
 from navhealth.accounts import deps
@@ -78,7 +79,17 @@ def _env() -> Environment:
     )
     env.filters["num"] = _num
     env.filters["tojson_attr"] = lambda v: json.dumps(v, separators=(",", ":"), allow_nan=False)
+    env.filters["figure_attr"] = _figure_attr
     return env
+
+
+def _figure_attr(fig: Any) -> Markup:
+    """A figure dict as the value of a double-quoted HTML attribute: compact JSON, HTML-escaped.
+
+    The same value as ``fig | tojson | forceescape`` once the browser unescapes the attribute,
+    in one pass of the C escaper over compact JSON (an aircraft page carries ~50 figures).
+    """
+    return escape(json.dumps(fig, separators=(",", ":")))
 
 
 def _num(v: Any, digits: int = 3) -> str:

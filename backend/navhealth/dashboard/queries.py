@@ -54,6 +54,14 @@ def _iso(dt: datetime | None) -> str | None:
     return flights_service.iso(dt)
 
 
+def _rows(session: Session, stmt: Any) -> Iterable[Any]:
+    """The rows of a column SELECT at the Core level, streamed (the bulk queries of the aircraft
+    page return thousands of rows: no ORM row loading, and no list of them all kept alive for
+    the garbage collector to scan), after flushing what the session holds."""
+    session.flush()
+    return session.connection().execute(stmt)
+
+
 def _hours_index(flights: list[Any]) -> dict[str, float]:
     """Flight id -> cumulative flight hours before it began (flights in start order)."""
     out, acc = {}, 0.0
@@ -217,66 +225,85 @@ def channel_limits(report: dict[str, Any] | None, channel: str) -> dict[str, flo
 
 def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
     """Everything the aircraft page shows, in a few bulk queries."""
-    flights = session.execute(
-        select(
-            Flight.id,
-            Flight.flight_id,
-            Flight.start_utc,
-            Flight.duration_s,
-            Flight.status,
-            Flight.condition,
-            Flight.imu_serial,
+    flights = list(
+        _rows(
+            session,
+            select(
+                Flight.id,
+                Flight.flight_id,
+                Flight.start_utc,
+                Flight.duration_s,
+                Flight.status,
+                Flight.condition,
+                Flight.imu_serial,
+            )
+            .where(Flight.aircraft_id == aircraft.id)
+            .order_by(Flight.start_utc, Flight.id),
         )
-        .where(Flight.aircraft_id == aircraft.id)
-        .order_by(Flight.start_utc, Flight.id)
-    ).all()
+    )
     hours = _hours_index(flights)
     dur_h = {f.id: (f.duration_s or 0.0) / 3600.0 for f in flights}
     total_hours = sum((f.duration_s or 0.0) for f in flights) / 3600.0
-    names = {f.id: f.flight_id for f in flights}
-    states = {}
+    # flight id -> (name, flight hours before it) once, not once per stored metric value
+    info = {f.id: (f.flight_id, round(hours[f.id], 4)) for f in flights}
     from navhealth.flights.models import FlightResult
 
-    for fid, name, state in session.execute(
-        select(FlightResult.flight_id, FlightResult.name, FlightResult.state)
-        .join(Flight, Flight.id == FlightResult.flight_id)
-        .where(Flight.aircraft_id == aircraft.id)
-    ):
-        states[(fid, name)] = state
+    states = {
+        (fid, name): state
+        for fid, name, state in _rows(
+            session,
+            select(FlightResult.flight_id, FlightResult.name, FlightResult.state)
+            .join(Flight, Flight.id == FlightResult.flight_id)
+            .where(Flight.aircraft_id == aircraft.id),
+        )
+    }
     series: dict[tuple[str, str], list[dict[str, Any]]] = {}
-    rows = session.execute(
+    rows = _rows(
+        session,
         select(MetricValue.flight_id, MetricValue.subject, MetricValue.metric, MetricValue.value)
         .where(
             MetricValue.aircraft_id == aircraft.id,
             MetricValue.metric.in_(SENSOR_METRICS + CHANNEL_METRICS),
         )
-        .order_by(MetricValue.start_utc, MetricValue.flight_id)
-    ).all()
+        .order_by(MetricValue.start_utc, MetricValue.flight_id),
+    )
+    state_of = states.get
     for fid, subject, metric, value in rows:
-        series.setdefault((subject, metric), []).append(
+        key = (subject, metric)
+        pts = series.get(key)
+        if pts is None:
+            pts = series[key] = []
+        name, h = info.get(fid) or (fid, 0.0)
+        pts.append(
             {
                 "flight": fid,
-                "flight_id": names.get(fid, fid),
-                "flight_hours": round(hours.get(fid, 0.0), 4),
+                "flight_id": name,
+                "flight_hours": h,
                 "value": value,
-                "state": states.get((fid, subject)),
+                "state": state_of((fid, subject)),
             }
         )
-    cis = {}
-    for fid, sensor, lo, hi in session.execute(
-        select(
-            IdentifiedParameter.flight_id,
-            IdentifiedParameter.sensor,
-            IdentifiedParameter.tau_ci_lo_s,
-            IdentifiedParameter.tau_ci_hi_s,
-        )
-        .join(Flight, Flight.id == IdentifiedParameter.flight_id)
-        .where(Flight.aircraft_id == aircraft.id)
-    ):
-        cis[(fid, sensor)] = (lo, hi)
-    for s in SENSORS:
-        for p in series.get((s, "identified.tau_s"), []):
-            p["lo"], p["hi"] = cis.get((p["flight"], s), (None, None))
+    tau_series = [
+        (s, series[(s, "identified.tau_s")]) for s in SENSORS if (s, "identified.tau_s") in series
+    ]
+    if tau_series:
+        cis = {
+            (fid, sensor): (lo, hi)
+            for fid, sensor, lo, hi in _rows(
+                session,
+                select(
+                    IdentifiedParameter.flight_id,
+                    IdentifiedParameter.sensor,
+                    IdentifiedParameter.tau_ci_lo_s,
+                    IdentifiedParameter.tau_ci_hi_s,
+                )
+                .join(Flight, Flight.id == IdentifiedParameter.flight_id)
+                .where(Flight.aircraft_id == aircraft.id),
+            )
+        }
+        for s, pts in tau_series:
+            for p in pts:
+                p["lo"], p["hi"] = cis.get((p["flight"], s), (None, None))
     report = _latest_report(session, aircraft.id)
     model = _current_model(session, aircraft, report)
     events = maintenance_times(session, [aircraft.id])[aircraft.id]

@@ -57,14 +57,19 @@ def trend_figure(
     hi_lim = min((v for _, v in limits if v is not None), default=None)
     lo_b, hi_b = (band[0], band[1]) if band else (None, None)
     hi_all = min([x for x in (hi_lim, hi_b) if x is not None], default=None)
-    keep = downsample([p.get("value") for p in points], max_points=max_points, lo=lo_b, hi=hi_all)
-    kept = [points[i] for i in keep]
+    values = [p.get("value") for p in points]
+    keep = downsample(values, max_points=max_points, lo=lo_b, hi=hi_all)
+    if len(keep) == len(points):  # nothing dropped (the indices are sorted and unique)
+        kept = list(points)
+    else:
+        kept = [points[i] for i in keep]
+        values = [values[i] for i in keep]
     data: list[dict[str, Any]] = [
         {
             "type": "scatter",
             "mode": "lines",
             "x": [p.get("flight_hours") for p in kept],
-            "y": [p.get("value") for p in kept],
+            "y": values,
             "name": "trend",
             "showlegend": False,
             "hoverinfo": "skip",
@@ -73,18 +78,23 @@ def trend_figure(
     ]
     by_state: dict[Any, list[Mapping[str, Any]]] = {}
     for p in kept:
-        by_state.setdefault(p.get("state"), []).append(p)
+        st = p.get("state")
+        group = by_state.get(st)
+        if group is None:
+            group = by_state[st] = []
+        group.append(p)
     for state in ("serviceable", "degraded", "failed", None):
         group = by_state.get(state)
         if not group:
             continue
         label = names.get(state or "", state or "—")
+        suffix = f": {label}"
         trace: dict[str, Any] = {
             "type": "scatter",
             "mode": "markers",
             "x": [p.get("flight_hours") for p in group],
             "y": [p.get("value") for p in group],
-            "text": [f"{p.get('flight_id', '')}: {label}" for p in group],
+            "text": [f"{p.get('flight_id', '')}{suffix}" for p in group],
             "customdata": [p.get("flight") for p in group],
             "name": label,
             "marker": {

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -48,10 +49,10 @@ def downsample(
     """
     if max_points < 2:
         raise ValueError(f"max_points must be >= 2, got {max_points}")
-    v = np.array([np.nan if x is None else float(x) for x in y], dtype=float)
-    n = len(v)
+    n = len(y)
     if n <= max_points:
         return list(range(n))
+    v = np.array([np.nan if x is None else float(x) for x in y], dtype=float)
     keep = {0, n - 1}
     fin = np.isfinite(v)
     beyond = np.zeros(n, dtype=bool)
@@ -164,7 +165,7 @@ def prognosis(
     if target is None:
         return Prognosis("beyond", 0.0, 0.0, 0.0, slope, se, n, lims[-1][0], lims[-1][1])
     limit, name = target
-    t_crit = float(stats.t.ppf(0.5 + level / 2.0, n - 2))
+    t_crit = _t_quantile(0.5 + level / 2.0, n - 2)
     if slope <= 0.0 or (se > 0.0 and slope / se < t_crit):
         return Prognosis("no_trend", None, None, None, slope, se, n, limit, name)
     gap = limit - now
@@ -173,6 +174,12 @@ def prognosis(
     hi_slope = slope - t_crit * se
     hi = gap / hi_slope if hi_slope > 0.0 else math.inf
     return Prognosis("to_limit", h, lo, hi, slope, se, n, limit, name)
+
+
+@lru_cache(maxsize=256)
+def _t_quantile(q: float, df: int) -> float:
+    """Student-t quantile (cached: a page asks for the same few over and over)."""
+    return float(stats.t.ppf(q, df))
 
 
 def sparkline(values: Sequence[float | None], *, width: float = 80, height: float = 18) -> str:
