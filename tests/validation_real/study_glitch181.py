@@ -47,6 +47,9 @@ def autopilot_events(path: Path) -> dict:
             ekf.append((msg.TimeMS / 1000.0, msg.VN, msg.VE, msg.VD))
         elif ty == "GPS" and msg.Status >= 3:
             gps.append((msg.T / 1000.0, msg.Spd, msg.GCrs, msg.VZ))
+    m.close()
+    if getattr(m, "filehandle", None) is not None:
+        m.filehandle.close()  # DFReader keeps its own handle open
     return {"err": err, "ev": ev, "ekf": np.array(ekf), "gps": np.array(gps)}
 
 
