@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.stats import chi2
 
 FloatArray = NDArray[np.float64]
@@ -31,7 +31,7 @@ def eta2(N: int, rule: str = "3sigma") -> float:
     raise ValueError(f"tolerance rule must be '3sigma' or 'quantile', got {rule!r}")
 
 
-def window_means(beta: FloatArray, N: int) -> FloatArray:
+def window_means(beta: ArrayLike, N: int) -> FloatArray:
     """Means of beta over consecutive non-overlapping windows of N finite samples."""
     b = np.asarray(beta, dtype=float)
     b = b[np.isfinite(b)]
@@ -75,8 +75,8 @@ class ChannelStats:
 
 
 def channel_statistics(
-    t: FloatArray,
-    beta: FloatArray,
+    t: ArrayLike,
+    beta: ArrayLike,
     *,
     N: int = 30,
     rule: str = "3sigma",

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 
@@ -116,9 +116,9 @@ def onset_time(series: SensorSeries, t_cross: float, *, allowance: float) -> flo
 
 
 def correction_cusum(
-    t: FloatArray,
-    x: FloatArray,
-    var: FloatArray,
+    t: ArrayLike,
+    x: ArrayLike,
+    var: ArrayLike,
     *,
     allowance: float = 0.5,
     limit: float = 15.0,

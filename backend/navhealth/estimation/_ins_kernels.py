@@ -542,9 +542,7 @@ def ins_forward(
             s_a = 1.0
             if adapt:
                 s_a = _capped_inflation(U, d, h, nu, alpha_nom, rnom[j], mode, cf, pd)
-            ok = scalar_update(
-                x, U, d, h, rnom[j], nu, mode, cf[CF_C], False, cf[CF_THR], K, stats
-            )
+            ok = scalar_update(x, U, d, h, rnom[j], nu, mode, cf[CF_C], False, cf[CF_THR], K, stats)
             rec_nu[i, j] = nu
             rec_rnom[i, j] = rnom[j]
             rec_alpha[i, j] = alpha_nom  # nominal, before any inflation (ALGORITHMS 1.3)

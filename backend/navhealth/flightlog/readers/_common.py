@@ -55,9 +55,7 @@ def gps_minus_utc(gpst_posix: float) -> float:
     return off
 
 
-def gps_week_to_posix(
-    week: FloatArray | float, seconds_of_week: FloatArray | float
-) -> FloatArray:
+def gps_week_to_posix(week: FloatArray | float, seconds_of_week: FloatArray | float) -> FloatArray:
     """GPS week + seconds of week -> GPST calendar seconds (POSIX-style, no leap seconds)."""
     return GPS_EPOCH_POSIX + np.asarray(week, float) * 604800.0 + np.asarray(seconds_of_week, float)
 
