@@ -25,7 +25,7 @@ from navhealth.diagnostics.decision import (
     refine_onsets,
     sensor_decisions,
 )
-from navhealth.diagnostics.isolation import likelihood_gains
+from navhealth.diagnostics.isolation import AMBIGUOUS_LOGLIK, likelihood_gains
 from navhealth.diagnostics.sensors import SensorSeries, correction_cusum, sensor_series
 from navhealth.diagnostics.tolerances import tolerances_for
 from navhealth.estimation import (
@@ -276,6 +276,7 @@ def analyze_flight(
         thresholds,
         step_s=step_s,
         rank=lambda cands: likelihood_gains(log, model, options.filter, cands),
+        ambiguous_gap=AMBIGUOUS_LOGLIK,
     )
     corrections = {
         name: correction_cusum(

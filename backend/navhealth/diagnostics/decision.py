@@ -247,8 +247,9 @@ def attribute_to_aiding(
     An IMU sensor fault corrupts the INS position only through double integration, so its
     position innovations grow smoothly and the filter (prior inflation) keeps tracking; gross
     position outliers (beta above beta_gross) beyond the chance budget are the signature of
-    the GNSS itself (measured: none on any simulated IMU step up to 200 sigma, 695 on the real
-    ArduPilot GNSS fault of 181.BIN). When such glitches fall inside the violation span of
+    the GNSS itself (measured: none on the 20-min simulated 200-sigma steps of accel_x, gyro_y
+    and accel_z and a 1e-4 m/s^3 accel ramp; 695 on the real ArduPilot GNSS fault of 181.BIN).
+    When such glitches fall inside the violation span of
     the blamed sensor, every sensor violation is taken as the aiding error smeared into the
     estimates: the sensors become ``affected_by`` ``gnss``. Returns True when it did so.
     """

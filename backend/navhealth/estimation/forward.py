@@ -13,10 +13,11 @@ Memory choice: **checkpoint-and-recompute.** The U-D factors are stored only at 
 forward from its checkpoint with the same kernels (bit-identical, since the covariance
 recursion does not depend on the data), then sweeps it backward. This costs one more
 covariance pass and saves ``n^2`` floats per epoch, which is what makes a 10 h flight at
-10 Hz with 22 states fit in well under 1 GB (about ``8 * (LIN + 3n + 9*7 + 15)`` bytes per
-epoch: 1.3 kB at n = 22, i.e. 0.05 GB per flight-hour at 10 Hz, against 0.28 GB per hour
-for full float64 U-D factors plus gains). What is only reported (variances, weights, beta, the
-pre-reset estimate) is kept in float32. ``ForwardRecord.nbytes`` reports the actual size.
+10 Hz with 21 states fit in 1 GB. Measured by ``make bench``: 32 MB per flight-hour at 15
+states, 37 MB at 21; the 10 h, 21-state forward and smoothing pass peaked at 0.98 GB,
+including the 0.25 GB input log. What is only reported (variances, weights, beta, the
+pre-reset estimate) is kept in float32.
+``ForwardRecord.nbytes`` reports the actual size.
 """
 
 from __future__ import annotations
@@ -120,7 +121,8 @@ class FilterOptions:
         the paper's eta^2_N trigger moved the blame to gyro z in 2 of 3 seeds. So the trigger
         is set at divergence level (innovations persistently about 5 sigma, beta of the
         velocity channels in the tens to thousands), where keeping the filter tracking matters
-        more; a 200-sigma step then stays tracked (position RMS 0.13 m instead of 2.4 m).
+        more; a 200-sigma step then stays tracked (filtered position RMS 0.17 m instead of 2.4 m
+        on a 20-min flight).
         """
         return 25.0 if self.adaptive_trigger is None else self.adaptive_trigger
 
