@@ -8,7 +8,7 @@ to NED. Innovation nu = z - h @ x (Bierman's sign). The INS error-state model is
 :mod:`navhealth.estimation.ins_model`, the record in :mod:`navhealth.estimation.forward`.
 """
 
-from .backward import EPS_T, SmoothedFlight, smooth
+from .backward import EPS_T, ErrorLagCovariance, SmoothedFlight, smooth
 from .forward import GAMMA2, FilterOptions, ForwardRecord, initial_attitude, run_forward
 from .ins_model import CHANNELS, StateLayout
 from .linear import LinearRecord, run_linear_filter
@@ -27,7 +27,8 @@ from .ud import UD, ScalarUpdate, bierman_update, mwgs, thornton_update, ud_fact
 __all__ = [
     "CHANNELS", "EPS_T", "GAMMA2", "HUBER_C", "ROBUST_MODES", "UD", "FilterOptions",
     "ForwardRecord", "LinearRecord", "RobustUpdate", "ScalarUpdate", "Smoothed",
-    "SmoothedFlight", "StateLayout", "UDSmoothed", "adaptive_inflation", "bierman_update",
+    "ErrorLagCovariance", "SmoothedFlight", "StateLayout", "UDSmoothed", "adaptive_inflation",
+    "bierman_update",
     "chernodarov_weight", "huber_weight", "initial_attitude", "mwgs", "robust_update",
     "run_forward", "run_linear_filter", "smooth", "smooth_mbf", "smooth_mbf_arrays",
     "smooth_ud_rts", "thornton_update", "ud_factorize", "ud_to_cov",

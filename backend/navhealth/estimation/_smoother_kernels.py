@@ -211,22 +211,7 @@ def ud_rts_backward(
                 for c in range(n):
                     s += F[a, c] * P[c, b]
                 Y[a, b] = s
-        for b in range(n):  # Y <- U-^{-1} Y (back substitution, unit upper)
-            for a in range(n - 1, -1, -1):
-                s = Y[a, b]
-                for c in range(a + 1, n):
-                    s -= Up[a, c] * Y[c, b]
-                Y[a, b] = s
-        for a in range(n):  # Y <- D-^{-1} Y (pseudo-inverse for zero pivots)
-            inv = 1.0 / dp[a] if dp[a] > 0.0 else 0.0
-            for b in range(n):
-                Y[a, b] *= inv
-        for b in range(n):  # Y <- U-'^{-1} Y (forward substitution, unit lower)
-            for a in range(n):
-                s = Y[a, b]
-                for c in range(a):
-                    s -= Up[c, a] * Y[c, b]
-                Y[a, b] = s
+        ud_solve_into(Up, dp, Y)  # Y <- P-^{-1} Y
         for a in range(n):  # A = Y' = P Phi' P-^{-1}
             for b in range(n):
                 A[a, b] = Y[b, a]
@@ -266,3 +251,133 @@ def ud_rts_backward(
             Dw[n + b] = q[i, b]
         mwgs(W, Dw, U_s[i], d_s[i])
     return
+
+
+@numba.njit(cache=True)
+def ud_solve_into(U, d, Y):
+    """Y <- (U D U')^{-1} Y in place, for unit upper triangular U; Y is (n, c).
+
+    Two triangular substitutions and a diagonal scaling, O(n^2 c); a zero pivot d_k = 0 is
+    treated as a pseudo-inverse (that component contributes nothing).
+    """
+    n = U.shape[0]
+    c_n = Y.shape[1]
+    for b in range(c_n):  # Y <- U^{-1} Y (back substitution, unit upper)
+        for a in range(n - 1, -1, -1):
+            s = Y[a, b]
+            for c in range(a + 1, n):
+                s -= U[a, c] * Y[c, b]
+            Y[a, b] = s
+    for a in range(n):  # Y <- D^{-1} Y
+        inv = 1.0 / d[a] if d[a] > 0.0 else 0.0
+        for b in range(c_n):
+            Y[a, b] *= inv
+    for b in range(c_n):  # Y <- U'^{-1} Y (forward substitution, unit lower)
+        for a in range(n):
+            s = Y[a, b]
+            for c in range(a):
+                s -= U[c, a] * Y[c, b]
+            Y[a, b] = s
+
+
+@numba.njit(cache=True)
+def smoother_gain_apply(P, U_prior, d_prior, Phi, W, Y):
+    """W <- A_i W with the RTS smoother gain A_i = P_{i|i} Phi_i' P_{i+1|i}^{-1}, in place.
+
+    P = P_{i|i} (n, n), U_prior/d_prior the U-D factors of P_{i+1|i}, Phi = Phi_i (i -> i+1),
+    W (n, c), Y (n, c) workspace. O(n^2 c): the gain is never formed. Chained backward from
+    W = P_{j|E} this gives the smoothing errors' lag covariance
+    Cov(e_{i|E}, e_{j|E}) = A_i A_{i+1} ... A_{j-1} P_{j|E} (de Jong & MacKinnon 1988).
+    """
+    n = P.shape[0]
+    c_n = W.shape[1]
+    ud_solve_into(U_prior, d_prior, W)
+    for a in range(n):  # Y = Phi' W
+        for b in range(c_n):
+            s = 0.0
+            for c in range(n):
+                s += Phi[c, a] * W[c, b]
+            Y[a, b] = s
+    for a in range(n):  # W = P Y
+        for b in range(c_n):
+            s = 0.0
+            for c in range(n):
+                s += P[a, c] * Y[c, b]
+            W[a, b] = s
+
+
+@numba.njit(cache=True)
+def lag_chains_step(i, P, LP, U_next, d_next, Phi_next, states, step, stride, chW, ch_q, out, Y):
+    """One backward epoch of the smoothing-error lag covariance, sampled (ALGORITHMS 6.2 step 7).
+
+    Keeps chains Cov(e_{i|E}, e_{j_q|E})[:, states] for start epochs j_q = q * stride in the
+    column blocks of chW (n, A S): slot a holds columns a S .. a S + S - 1 and start
+    q = ch_q[a] (-1 when free). All chains advance together by the RTS gain,
+    W <- P Phi' P-^{-1} W (as :func:`smoother_gain_apply`, here as BLAS products on all
+    columns at once), and ``out[q, l, s] = Cov(e_{j_q - l step|E}, e_{j_q|E})`` of state
+    ``states[s]`` is written for l = 0..out.shape[1]-1; a slot is freed after its last lag.
+
+    Call at every epoch i = E-1 .. 0 in turn with P = P_{i|i}, LP = Lambda_i P (so
+    P_{i|E} = P - P LP), and the prior factors U_next/d_next of P_{i+1|i} and the transition
+    Phi_next (i -> i+1); the last three are ignored at i = E-1. Y (n, A S) workspace.
+    A must exceed (out.shape[1] - 1) * step / stride + 1.
+    """
+    n = P.shape[0]
+    S = states.shape[0]
+    Lg = out.shape[1] - 1
+    A = ch_q.shape[0]
+    active = False
+    for a in range(A):
+        if ch_q[a] >= 0:
+            active = True
+    if active:
+        Ui = np.zeros((n, n))  # U^{-1}, unit upper triangular
+        for c in range(n - 1, -1, -1):
+            Ui[c, c] = 1.0
+            for r in range(c - 1, -1, -1):
+                acc = 0.0
+                for k in range(r + 1, c + 1):
+                    acc += U_next[r, k] * Ui[k, c]
+                Ui[r, c] = -acc
+        Z = np.dot(Ui, chW)
+        for r in range(n):
+            inv = 1.0 / d_next[r] if d_next[r] > 0.0 else 0.0
+            for c in range(Z.shape[1]):
+                Z[r, c] *= inv
+        Y[:, :] = np.dot(Ui.T, Z)  # P-^{-1} W
+        Z = np.dot(Phi_next.T, Y)
+        chW[:, :] = np.dot(P, Z)
+        for a in range(A):
+            q = ch_q[a]
+            if q < 0:
+                continue
+            m = q * stride - i
+            if m % step == 0:
+                lg = m // step
+                for s in range(S):
+                    out[q, lg, s] = chW[states[s], a * S + s]
+                if lg >= Lg:
+                    ch_q[a] = -1
+    if i % stride == 0:
+        q = i // stride
+        free = -1
+        for a in range(A):
+            if ch_q[a] < 0:
+                free = a
+                break
+        if free < 0:
+            raise ValueError("lag_chains_step: no free chain slot (too few slots for stride)")
+        for r in range(n):
+            for s in range(S):
+                k = states[s]
+                acc = P[r, k]
+                for c in range(n):
+                    acc -= P[r, c] * LP[c, k]
+                chW[r, free * S + s] = acc  # column k of P_{i|E}
+        for s in range(S):
+            out[q, 0, s] = chW[states[s], free * S + s]
+        ch_q[free] = q if Lg > 0 else -1
+        if Lg == 0:
+            for r in range(n):
+                for s in range(S):
+                    chW[r, free * S + s] = 0.0

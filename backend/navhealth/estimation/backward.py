@@ -12,6 +12,8 @@ error estimate ``-d_i`` applied, and the smoothed total sensor error is ``est_i 
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -25,6 +27,52 @@ FloatArray = NDArray[np.float64]
 
 #: testability guard epsilon_t (ALGORITHMS 3.4): Delta P_kk >= eps_t P_kk
 EPS_T = 0.01
+
+
+@dataclass(frozen=True)
+class ErrorLagCovariance:
+    """Lag covariance of the smoothing errors of some states, sampled over the flight.
+
+    ``cov[q, l, s] = Cov(e_{j - l step|E}, e_{j|E})`` of state ``states[s]`` at start epoch
+    ``j = q stride`` (NaN where the lag reaches before the first epoch). Computed by chaining
+    the RTS smoother gains backward from ``P_{j|E}`` (exact for the filter's model). The
+    identification adds it back to the ACF of the smoothed estimate (ALGORITHMS 6.2 step 7):
+    the estimate is orthogonal to its smoothing error at every lag, so
+    ``R_x(m) = R_xhat(m) + R_e(m)``.
+    """
+
+    states: NDArray[np.int64]
+    step: int  #: epochs between lag samples
+    stride: int  #: epochs between start epochs
+    cov: NDArray[np.float64]  #: (Q, L + 1, S)
+
+    def acf(self, s: int, mask: NDArray[np.bool_] | None = None) -> FloatArray:
+        """Mean lag covariance R_e(m) of state ``states[s]`` at every lag m = 0..L epochs.
+
+        Averaged over the start epochs j where both j and j - m are usable (``mask``, per
+        epoch; default all), as the sample ACF averages over usable pairs; linear between
+        the sampled lags. NaN at a lag that no usable start reaches.
+        """
+        Q, Lp1, _ = self.cov.shape
+        j = np.arange(Q) * self.stride
+        m = np.arange(Lp1) * self.step
+        i = j[:, None] - m[None, :]
+        ok = i >= 0
+        if mask is not None:
+            mask = np.asarray(mask, dtype=bool)
+            ok &= mask[j][:, None] & mask[np.maximum(i, 0)]
+        c = self.cov[:, :, s]
+        ok &= np.isfinite(c)
+        n = ok.sum(axis=0)
+        with np.errstate(invalid="ignore"):
+            grid = np.where(n > 0, np.where(ok, c, 0.0).sum(axis=0) / np.maximum(n, 1), np.nan)
+        dense = np.arange(m[-1] + 1)
+        good = np.isfinite(grid)
+        if not good.any():
+            return np.full(dense.size, np.nan)
+        out = np.interp(dense, m[good], grid[good])
+        out[dense > m[good][-1]] = np.nan
+        return out
 
 
 @dataclass
@@ -41,6 +89,8 @@ class SmoothedFlight:
     blocks: dict[str, NDArray[np.float32]]  #: triad name -> (E, 3, 3) block of Delta P
     record: ForwardRecord = field(repr=False)
     eps_t: float = EPS_T
+    #: sampled smoothing-error lag covariance (see :class:`ErrorLagCovariance`), or None
+    error_lags: ErrorLagCovariance | None = None
 
     @cached_property
     def P_smooth_diag(self) -> FloatArray:
@@ -73,7 +123,20 @@ class SmoothedFlight:
         return self.record.est - self.d[:, 9:]
 
 
-def smooth(record: ForwardRecord, *, eps_t: float = EPS_T) -> SmoothedFlight:
+#: chains kept alive at once by the lag-covariance sampling (its cost is about this many
+#: extra n^2 x S products per epoch: about 0.1 s per flight-hour at 15 states)
+LAG_CHAINS = 4
+#: lag samples over the covered span (intermediate lags are interpolated)
+LAG_SAMPLES = 400
+
+
+def smooth(
+    record: ForwardRecord,
+    *,
+    eps_t: float = EPS_T,
+    error_lag_states: Sequence[int] | None = None,
+    error_lag_max_s: float | None = None,
+) -> SmoothedFlight:
     """Smooth a forward record backward in time.
 
     Parameters
@@ -83,6 +146,11 @@ def smooth(record: ForwardRecord, *, eps_t: float = EPS_T) -> SmoothedFlight:
     eps_t : float
         Testability guard: a state is testable at an epoch only when smoothing reduced its
         variance by at least this fraction.
+    error_lag_states : sequence of int, optional
+        States whose smoothing-error lag covariance is sampled (see
+        :class:`ErrorLagCovariance`); None: none.
+    error_lag_max_s : float, optional
+        Longest lag sampled; default a tenth of the flight (the identification's lag cap).
 
     Returns
     -------
@@ -96,9 +164,24 @@ def smooth(record: ForwardRecord, *, eps_t: float = EPS_T) -> SmoothedFlight:
     dx = np.zeros((E, n))
     dP = np.zeros((E, n))
     blocks = np.zeros((E, len(block_start), 3, 3), dtype=np.float32)
+    states = np.asarray(error_lag_states if error_lag_states is not None else [], np.int64)
+    if states.size and (states.min() < 0 or states.max() >= n):
+        raise ValueError(f"error_lag_states must lie in 0..{n - 1}, got {states.tolist()}")
+    step = stride = 1
+    lag_cov = np.zeros((0, 1, max(states.size, 1)))
+    if states.size and E > 1:
+        dt = float(np.median(np.diff(record.t)))
+        span = (E - 1) * dt
+        max_s = span / 10.0 if error_lag_max_s is None else min(float(error_lag_max_s), span)
+        L_ep = max(1, int(math.ceil(max_s / dt)))  # longest lag, epochs
+        step = max(1, int(math.ceil(L_ep / LAG_SAMPLES)))
+        Lg = int(math.ceil(L_ep / step))
+        stride = max(1, int(math.ceil(Lg * step / LAG_CHAINS)))
+        lag_cov = np.full(((E - 1) // stride + 1, Lg + 1, states.size), np.nan)
     K.ins_smooth(
         record.lin, record.nu, record.r_eff, record.s_a, record.used, record.lever_n,
         record.ci, record.cf, record.ckpt_U, record.ckpt_d, dx, dP, blocks, block_start,
+        states if states.size else np.zeros(1, np.int64), step, stride, lag_cov,
     )  # fmt: skip
     return SmoothedFlight(
         t=record.t,
@@ -107,4 +190,7 @@ def smooth(record: ForwardRecord, *, eps_t: float = EPS_T) -> SmoothedFlight:
         blocks={name: blocks[:, b] for b, name in enumerate(triads)},
         record=record,
         eps_t=eps_t,
+        error_lags=(
+            ErrorLagCovariance(states, step, stride, lag_cov) if lag_cov.shape[0] else None
+        ),
     )
