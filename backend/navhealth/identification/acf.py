@@ -45,6 +45,10 @@ class AcfEstimate:
     smoothing_error_tau_s : float or None
         Correlation time assumed for the smoothing error when the record is fitted (set by
         ``identify(..., smoothing_error_tau_s=...)``); pooling applies the same correction.
+    smoothing_acf : ndarray, shape (L + 1,), or None
+        Lag covariance R_e(m) of the smoothing error on the same lag grid (the smoother's own
+        ``ErrorLagCovariance``, averaged over usable pairs, scaled so R_e(0) = smoothing_var).
+        When present it is the step-7 correction and ``smoothing_error_tau_s`` is not used.
     """
 
     dt_s: float
@@ -55,6 +59,7 @@ class AcfEstimate:
     smoothing_var: float = 0.0
     mask_runs: tuple[int, ...] | None = None
     smoothing_error_tau_s: float | None = None
+    smoothing_acf: NDArray[np.float64] | None = None
 
     @property
     def n_samples(self) -> int:
@@ -81,6 +86,9 @@ class AcfEstimate:
             "smoothing_error_tau_s": None
             if self.smoothing_error_tau_s is None
             else float(self.smoothing_error_tau_s),
+            "smoothing_acf": None
+            if self.smoothing_acf is None
+            else [float(v) for v in self.smoothing_acf],
         }
 
     @classmethod
@@ -94,6 +102,7 @@ class AcfEstimate:
             lags = int(d["lags"])
             runs = d.get("mask_runs")
             tau_e = d.get("smoothing_error_tau_s")
+            sacf = d.get("smoothing_acf")
             est = cls(
                 dt_s=float(d["dt_s"]),
                 lags=lags,
@@ -103,11 +112,16 @@ class AcfEstimate:
                 smoothing_var=float(d.get("smoothing_var", 0.0)),
                 mask_runs=None if runs is None else tuple(int(v) for v in runs),
                 smoothing_error_tau_s=None if tau_e is None else float(tau_e),
+                smoothing_acf=None if sacf is None else np.asarray(sacf, dtype=float),
             )
         except (KeyError, TypeError) as exc:
             raise ValueError(f"ACF estimate: missing or malformed field ({exc})") from None
         if r.shape != (lags + 1,) or counts.shape != (lags + 1,):
             raise ValueError(f"ACF estimate: r and counts need {lags + 1} entries")
+        if est.smoothing_acf is not None and (
+            est.smoothing_acf.shape != (lags + 1,) or not np.all(np.isfinite(est.smoothing_acf))
+        ):
+            raise ValueError(f"ACF estimate: smoothing_acf needs {lags + 1} finite entries")
         if not est.dt_s > 0 or np.any(counts < 0):
             raise ValueError("ACF estimate: need dt_s > 0 and counts >= 0")
         return est

@@ -390,7 +390,12 @@ def _identify(
         r = a.r[: k + 1]
         tau_e = smoothing_error_tau_s if smoothing_error_tau_s is not None else (
             a.smoothing_error_tau_s)  # fmt: skip
-        if tau_e is not None and a.smoothing_var > 0:
+        if a.smoothing_acf is not None:
+            # step 7 with the smoother's own lag covariance of its error: R_x = R_yhat + R_e
+            # exactly (for the filter's model), the estimate being orthogonal to its error
+            r = r + a.smoothing_acf[: k + 1]
+            corrected = True
+        elif tau_e is not None and a.smoothing_var > 0:
             # step 7: R_x(m) = R_yhat(m) + R_e(m), R_e(m) ~ P_kk|E exp(-m dt / tau_e), per
             # record; the corrected ACF is fitted (and bootstrapped) as a plain GM ACF
             r = r + a.smoothing_var * np.exp(-lag_t[: k + 1] / tau_e)
@@ -517,6 +522,22 @@ def fit_gauss_markov(
                      smoothing_error_tau_s=smoothing_error_tau_s)  # fmt: skip
 
 
+def _decimated_error_acf(
+    r_e: ArrayLike, k: int, acf: AcfEstimate, tau_prior_s: float
+) -> NDArray[np.float64]:
+    """R_e on the decimated lag grid of ``acf`` (lags 0..acf.lags), R_e(0) = smoothing_var."""
+    r_e = np.asarray(r_e, dtype=float)
+    if r_e.ndim != 1 or r_e.size == 0 or not (np.isfinite(r_e[0]) and r_e[0] > 0):
+        raise ValueError("smoothing_acf must be 1-D with a positive, finite lag-0 value")
+    m = np.arange(acf.lags + 1) * k  # lags in original samples
+    ok = np.flatnonzero(np.isfinite(r_e))
+    last = int(ok[-1])
+    out = np.interp(m, ok, r_e[ok])
+    beyond = m > last  # beyond the sampled lags: the prior's decay from the last value
+    out[beyond] = r_e[last] * np.exp(-(m[beyond] - last) * (acf.dt_s / k) / tau_prior_s)
+    return out * (acf.smoothing_var / r_e[0])
+
+
 def decimation_factor(dt_s: float, tau_prior_s: float, per_tau: float = 50.0) -> int:
     """Integer step k so that k dt <= tau_prior / per_tau (at least 1)."""
     return max(1, int(math.floor(tau_prior_s / (per_tau * dt_s) + 1e-9)))
@@ -535,6 +556,7 @@ def identify(
     seed: int = 0,
     skip_lags_s: float = 0.0,
     smoothing_error_tau_s: float | None = None,
+    smoothing_acf: ArrayLike | None = None,
 ) -> tuple[Identification, AcfEstimate]:
     """Identify (tau, sigma) of one Gauss-Markov error from its smoothed estimates.
 
@@ -551,6 +573,13 @@ def identify(
     plain fit with ``sigma^2 = R_0 + mean P_kk|E`` alone reads the missing variance as a fast
     decay (tau far too short). ``skip_lags_s > 0`` selects the tail fit instead (lags below
     it left out, free amplitude); it measured worse on gyros (docs/validation.md).
+
+    Better, pass ``smoothing_acf``: the smoothing error's lag covariance R_e(m) at lags
+    m = 0, 1, ... of the original (undecimated) grid, as the smoother computes it
+    (:meth:`navhealth.estimation.ErrorLagCovariance.mean` with the same mask). It is
+    decimated with the record and scaled so that R_e(0) equals the mean ``smoothing_var``;
+    lags it does not reach continue its last value with the prior's decay. It replaces the
+    ``smoothing_error_tau_s`` model.
     """
     y = np.asarray(y, dtype=float)
     _check_prior(tau_prior_s, bootstrap)
@@ -576,6 +605,10 @@ def identify(
         if not (np.isfinite(smoothing_error_tau_s) and smoothing_error_tau_s > 0):
             raise ValueError(f"smoothing_error_tau_s must be > 0, got {smoothing_error_tau_s}")
         acf = dataclasses.replace(acf, smoothing_error_tau_s=float(smoothing_error_tau_s))
+    if smoothing_acf is not None and acf.n_samples > 0 and acf.smoothing_var > 0:
+        acf = dataclasses.replace(
+            acf, smoothing_acf=_decimated_error_acf(smoothing_acf, k, acf, tau_prior_s)
+        )
     ident = fit_gauss_markov(
         acf, tau_prior_s=tau_prior_s, sigma_prior=sigma_prior, bootstrap=bootstrap, seed=seed,
         skip_lags_s=skip_lags_s, smoothing_error_tau_s=smoothing_error_tau_s,
