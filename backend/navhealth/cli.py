@@ -117,13 +117,14 @@ def _summary_table(doc: dict) -> str:
     ]
     lines.append(
         f"  {'unit':<11s} {'state':<12s} {'beta_S max':>10s} {'F_S max':>8s} "
-        f"{'tol fail':>8s} {'onset s':>8s}  identified tau [95 %]"
+        f"{'tol fail':>8s} {'1st viol':>8s} {'onset s':>8s}  identified tau [95 %]"
     )
     for name, v in doc["sensors"].items():
         if name in ("gnss", "baro"):
             lines.append(
                 f"  {name:<11s} {v['state']:<12s} {'':>10s} {'':>8s} {'':>8s} "
-                f"{num(v.get('first_violation_s'), '{:.0f}'):>8s}"
+                f"{num(v.get('first_violation_s'), '{:.0f}'):>8s} "
+                f"{num(v.get('onset_s'), '{:.0f}'):>8s}"
             )
             continue
         idf = v.get("identified")
@@ -137,7 +138,8 @@ def _summary_table(doc: dict) -> str:
         lines.append(
             f"  {name:<11s} {v['state']:<12s} {num(v.get('beta_S_max')):>10s} "
             f"{num(v.get('F_S_max')):>8s} {num(v['tolerances']['F_S_failed']):>8s} "
-            f"{num(v.get('first_violation_s'), '{:.0f}'):>8s}  {tau}{note}"
+            f"{num(v.get('first_violation_s'), '{:.0f}'):>8s} "
+            f"{num(v.get('onset_s'), '{:.0f}'):>8s}  {tau}{note}"
         )
     lines.append(
         f"  {'channel':<11s} {'state':<12s} {'beta max':>10s} {'exceed':>8s} {'F max':>8s}"

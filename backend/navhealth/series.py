@@ -78,6 +78,7 @@ def flight_series(report: Report, *, max_points: int = 1500) -> dict[str, Any]:
             "prior": {"tau_s": axis.tau_s, "sigma": axis.bias_sigma},
             "state": doc[name]["state"],
             "first_violation_s": doc[name].get("first_violation_s"),
+            "onset_s": doc[name].get("onset_s"),
         }
         acf = doc[name].get("acf")
         if acf:

@@ -67,8 +67,14 @@ def test_analyze_writes_report_trajectory_and_plots(flight, tmp_path):
     assert r.returncode == 0, r.stderr
     doc = json.loads(js.read_text())
     assert doc["schema"] == "navhealth.report/1"
-    assert doc["sensors"]["accel_y"]["state"] == "failed"
+    ay = doc["sensors"]["accel_y"]
+    assert ay["state"] == "failed"
+    # a causal first violation after the step at 300 s, the onset estimate not after it
+    assert 300.0 <= ay["first_violation_s"] <= 360.0
+    assert ay["onset_s"] <= ay["first_violation_s"]
     assert "accel_y" in r.stdout and "failed" in r.stdout and "ADVISORY" in r.stdout
+    assert "1st viol" in r.stdout and "onset s" in r.stdout
+    assert "from about t = " in r.stdout
     assert "100%" in r.stderr  # progress was shown
     header = tr.read_text().split("\n", 1)[0].split(",")
     assert header[:4] == ["t", "lat_deg", "lon_deg", "alt_m"] and "heading_deg_f" in header

@@ -91,6 +91,7 @@ def _stored():
                 "state": "failed",
                 "F_S_max": 40.0,
                 "first_violation_s": 12.0,
+                "onset_s": 10.5,
                 "evidence": [{"statistic": "F_S", "value": 40.0, "t_s": 20.0}],
                 "acf": {"dt_s": 6.0, "r": [1e-6, 8e-7, 6e-7]},
                 "identified": {"tau_s": 250.0, "sigma": 9e-4},
@@ -121,6 +122,16 @@ def test_stored_series_feeds_every_flight_figure_kind():
     est = figs["estimate_accel_x"]
     assert [tr["name"] for tr in est["data"]] == ["smoothed (mean per s)", "a-priori ±σ"]
     assert est["data"][0]["x"][0] == 0.0  # time since the start
+    # first violation and onset estimate: two labelled vertical lines (text, not colour alone)
+    vlines = {sh["name"]: sh["x0"] for sh in est["layout"]["shapes"] if sh.get("yref") == "paper"}
+    assert vlines == {"first violation": 12.0, "onset (est.)": 10.5}
+    assert [a["text"] for a in est["layout"]["annotations"]] == [
+        "first violation 12 s",
+        "onset (est.) 10 s",
+    ]
+    assert "shapes" not in figs["estimate_gyro_z"]["layout"] or not [
+        sh for sh in figs["estimate_gyro_z"]["layout"]["shapes"] if sh.get("yref") == "paper"
+    ]
     stat = figs["statistics_accel_x"]
     tol = {tr["name"]: tr["y"][0] for tr in stat["data"] if "tolerance" in tr["name"]}
     assert tol == {"degraded tolerance 9.8": 9.8, "failed tolerance 13": 13.0}

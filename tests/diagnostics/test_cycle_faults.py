@@ -27,11 +27,19 @@ def test_paper_case_accelerometer_step_is_localized(model):
     doc = analyze_flight(log, model).to_json()
     ax = doc["sensors"]["accel_x"]
     assert ax["state"] == "failed"
+    # first violation: a causal alarm, so never before the step; the onset estimate is at most
+    # a few filter epochs off the step and never after the first violation
     assert 500.0 <= ax["first_violation_s"] <= 560.0
+    assert abs(ax["onset_s"] - 500.0) <= 5.0
+    assert ax["onset_s"] <= ax["first_violation_s"]
     assert all(doc["sensors"][g]["state"] != "failed" for g in GYROS)
     # the forward velocity channels' windowed F leaves its tolerance within 60 s after 500 s
-    onsets = [doc["channels"][c]["first_violation_s"] for c in ("gnss_vel_n", "gnss_vel_e")]
-    assert any(o is not None and 500.0 <= o <= 560.0 for o in onsets), onsets
+    first = [doc["channels"][c]["first_violation_s"] for c in ("gnss_vel_n", "gnss_vel_e")]
+    assert any(o is not None and 500.0 <= o <= 560.0 for o in first), first
+    for c in ("gnss_vel_n", "gnss_vel_e"):
+        ch = doc["channels"][c]
+        if ch["first_violation_s"] is not None:
+            assert ch["onset_s"] < ch["first_violation_s"]  # the window's start and its end
     assert doc["summary"]["failed"] == ["accel_x"]
     assert any(a["sensor"] == "accel_x" and a["severity"] == "high" for a in doc["advisories"])
 
@@ -54,6 +62,8 @@ def test_healthy_flight_has_no_finding(model):
     doc = analyze_flight(log, model).to_json()
     assert doc["summary"] == {"state": "serviceable", "failed": [], "degraded": [], "glitches": 0}
     assert doc["advisories"] == []
+    for name, entry in {**doc["sensors"], **doc["channels"]}.items():
+        assert entry["first_violation_s"] is None and entry["onset_s"] is None, name
 
 
 def test_gnss_outlier_bursts_are_glitches_not_failures(model):

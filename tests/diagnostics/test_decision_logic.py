@@ -8,7 +8,15 @@ from scipy.stats import chi2, gumbel_r
 
 from navhealth.diagnostics.calibration import thresholds_from_maxima
 from navhealth.diagnostics.channels import BETA_GROSS, GAMMA2, eta2, window_means
-from navhealth.diagnostics.decision import channel_state, sensor_decisions
+from navhealth.diagnostics.decision import (
+    ChannelState,
+    UnitDecision,
+    advisories,
+    aiding_decisions,
+    channel_state,
+    refine_onsets,
+    sensor_decisions,
+)
 from navhealth.diagnostics.sensors import onset_time, sensor_series, windowed_mean
 
 
@@ -62,10 +70,20 @@ def test_channel_state_detects_a_variance_step_and_dates_it():
     t = np.arange(12000) * 0.1
     beta = rng.chisquare(1, 12000)
     beta[5000:] *= 6.0
-    state, onset, evidence = channel_state(beta, t, n_glitches=0, hours=1 / 3)
+    state, first, onset, evidence = channel_state(beta, t, n_glitches=0, hours=1 / 3)
     assert state == "failed"
     assert 497.0 <= onset <= 503.0
+    # the first violation is the end of the run's first window: N = 30 updates after its start
+    assert first == pytest.approx(onset + 2.9, abs=1e-9)
+    assert first >= 500.0
     assert evidence[0]["value"] > evidence[0]["tolerance"]
+    assert evidence[0]["t_s"] == onset and evidence[0]["t_end_s"] == first
+
+
+def test_channel_state_of_glitches_alone_has_no_dates():
+    t = np.arange(12000) * 0.1
+    cs = channel_state(np.ones(12000), t, n_glitches=4, hours=1.0)
+    assert cs.state == "degraded" and cs.first_violation_s is None and cs.onset_s is None
 
 
 def test_glitch_count_makes_a_channel_degraded():
@@ -94,7 +112,12 @@ def test_one_sensor_out_of_tolerance_is_isolated():
     dec = sensor_decisions(series, {k: THR for k in series}, step_s=1.0)
     assert dec["accel_x"].state == "failed"
     assert dec["gyro_y"].state == "serviceable" and dec["gyro_y"].affected_by is None
-    assert 480.0 <= dec["accel_x"].first_violation_s <= 520.0
+    ax = dec["accel_x"]
+    # backward dates only: the F_S crossing, and the CUSUM change point before it
+    assert ax.first_violation_s == ax.evidence[0]["t_s"]
+    assert 480.0 <= ax.onset_s <= 520.0
+    assert ax.onset_s <= ax.first_violation_s
+    assert dec["gyro_y"].first_violation_s is None and dec["gyro_y"].onset_s is None
 
 
 def test_several_out_of_tolerance_blame_the_largest_and_mark_the_others():
@@ -110,6 +133,63 @@ def test_close_runner_up_is_ambiguous():
     dec = sensor_decisions(series, {k: THR for k in series}, step_s=1.0)
     primary = "accel_x" if dec["accel_x"].state == "failed" else "gyro_y"
     assert dec[primary].ambiguous
+
+
+def _failed(unit: str, first: float, onset: float, span: tuple[float, float]) -> UnitDecision:
+    return UnitDecision(
+        unit=unit, state="failed", first_violation_s=first, onset_s=onset, violation_span_s=span
+    )
+
+
+def test_causal_alarm_dates_the_first_violation_and_its_change_point_the_onset():
+    """Backward dates precede the fault (the smoother sees it coming); causal ones do not."""
+    dec = {"accel_x": _failed("accel_x", 470.0, 430.0, (470.0, 900.0))}
+    channels = {
+        "gnss_vel_n": ChannelState("failed", 506.9, 504.0, []),
+        "gnss_pos_n": ChannelState("failed", 2000.0, 1997.0, []),  # outside the span
+        "gnss_vel_e": ChannelState("serviceable", None, None, []),
+    }
+    corrections = {"accel_x": [(500.1, 503.2), (1500.0, 1510.0)]}
+    refine_onsets(dec, channels, window_s=120.0, corrections=corrections)
+    d = dec["accel_x"]
+    assert d.first_violation_s == 503.2  # the correction CUSUM alarm, not its change point
+    assert d.onset_s == 500.1
+    note = d.evidence[-1]
+    assert note["backward_first_violation_s"] == 470.0 and note["backward_onset_s"] == 430.0
+    assert note["forward_channel_violations_s"] == [506.9]
+    assert note["correction_alarms_s"] == [503.2]
+
+
+def test_onset_never_follows_the_first_violation():
+    """A channel alarming first and a CUSUM change point earliest: each date its own minimum."""
+    dec = {"accel_x": _failed("accel_x", 470.0, 430.0, (470.0, 900.0))}
+    channels = {"gnss_vel_n": ChannelState("failed", 502.9, 500.0, [])}
+    refine_onsets(dec, channels, window_s=120.0, corrections={"accel_x": [(499.5, 510.0)]})
+    d = dec["accel_x"]
+    assert (d.first_violation_s, d.onset_s) == (502.9, 499.5)
+    assert d.onset_s <= d.first_violation_s
+
+
+def test_without_causal_evidence_the_backward_dates_stand():
+    dec = {"gyro_x": _failed("gyro_x", 380.0, 350.0, (380.0, 700.0))}
+    refine_onsets(dec, {}, window_s=120.0, corrections={"gyro_x": [(1000.0, 1010.0)]})
+    assert (dec["gyro_x"].first_violation_s, dec["gyro_x"].onset_s) == (380.0, 350.0)
+
+
+def test_aiding_unit_takes_its_channels_dates_and_the_advisory_the_onset():
+    channels = {
+        "gnss_pos_n": ChannelState("failed", 703.0, 700.1, []),
+        "gnss_pos_e": ChannelState("failed", 700.5, 697.6, []),
+        "gnss_vel_n": ChannelState("degraded", 600.0, 597.0, []),  # a milder state: not dated
+        "baro_alt": ChannelState("serviceable", None, None, []),
+    }
+    units = aiding_decisions(channels, {})
+    g = units["gnss"]
+    assert g.state == "failed"
+    assert (g.first_violation_s, g.onset_s) == (700.5, 697.6)
+    assert units["baro"].first_violation_s is None and units["baro"].onset_s is None
+    (adv,) = advisories(units, imu_serial=None, gnss_serial="G1")
+    assert adv["sensor"] == "gnss" and "from about t = 698 s" in adv["text"]
 
 
 def test_onset_refinement_finds_the_step():

@@ -162,6 +162,7 @@ def cycle_flight(
     """Simulate one flight, run the complete cycle; a compact summary of the report."""
     from navhealth.cycle import analyze_flight
     from navhealth.diagnostics.channels import eta2, window_means
+    from navhealth.diagnostics.decision import CAUSAL_NOTE
     from navhealth.sensor_model import default_model, parse_model
     from navhealth.simulation import simulate_flight
 
@@ -177,6 +178,12 @@ def cycle_flight(
         "summary": js["summary"],
         "states": {k: v["state"] for k, v in js["sensors"].items()},
         "first": {k: v.get("first_violation_s") for k, v in js["sensors"].items()},
+        "onset": {k: v.get("onset_s") for k, v in js["sensors"].items()},
+        # dated by causal evidence (else by the backward statistic, which sees a fault early)
+        "causal": {
+            k: any(e.get("note") == CAUSAL_NOTE for e in v.get("evidence") or [])
+            for k, v in js["sensors"].items()
+        },
         "affected_by": {k: v.get("affected_by") for k, v in js["sensors"].items()},
         "ambiguous": {k: v.get("ambiguous") for k, v in js["sensors"].items()},
         "F_S_max": {k: v.get("F_S_max") for k, v in js["sensors"].items()},
@@ -189,6 +196,7 @@ def cycle_flight(
                 for f in (
                     "state",
                     "first_violation_s",
+                    "onset_s",
                     "beta_mean",
                     "beta_exceed_fraction",
                     "F_max",

@@ -96,7 +96,7 @@ def verdict(rep, intervals, t0_boot: float) -> dict:
         c: float(np.mean(rec.beta[pre & (rec.used[:, rec.channel(c)] == 1), rec.channel(c)]))
         for c in GNSS_CH
     }
-    onsets = [rep.channels[c]["first_violation_s"] for c in GNSS_CH if c in rep.channels]
+    onsets = [rep.channels[c]["onset_s"] for c in GNSS_CH if c in rep.channels]
     onsets = [o for o in onsets if o is not None]
     return dict(
         state=s["state"],
@@ -104,14 +104,14 @@ def verdict(rep, intervals, t0_boot: float) -> dict:
         degraded=s["degraded"],
         imu_blamed=imu_blamed,
         gnss_state=gnss["state"],
-        gnss_onset=gnss["first_violation_s"],
+        gnss_onset=gnss["onset_s"],
         channel_states={c: rep.channels[c]["state"] for c in GNSS_CH if c in rep.channels},
         channel_onset_min=min(onsets) if onsets else None,
         pos_onset=min(
             (
-                rep.channels[c]["first_violation_s"]
+                rep.channels[c]["onset_s"]
                 for c in GNSS_CH[:3]
-                if rep.channels[c]["first_violation_s"] is not None
+                if rep.channels[c]["onset_s"] is not None
             ),
             default=None,
         ),
@@ -125,7 +125,7 @@ def verdict(rep, intervals, t0_boot: float) -> dict:
         F_S={k: rep.sensors[k]["F_S_max"] for k in SENSORS},
         F_S_tol={k: rep.sensors[k]["tolerances"]["F_S_failed"] for k in SENSORS},
         pre_fault_beta_mean=pre_beta,
-        imu_onsets={k: rep.sensors[k]["first_violation_s"] for k in imu_blamed},
+        imu_onsets={k: rep.sensors[k]["onset_s"] for k in imu_blamed},
     )
 
 

@@ -119,21 +119,41 @@ def sensor_estimate_figure(series: dict[str, Any], sensor: str) -> Figure:
             }
         )
     title = f"{sensor}: error estimate ({s['state']})"
-    shapes = []
-    if s.get("first_violation_s") is not None:
-        x = s["first_violation_s"]
+    shapes: list[dict[str, Any]] = []
+    notes: list[dict[str, Any]] = []
+    # first violation (dotted) and the onset estimate (dashed), each labelled: not colour alone
+    for key, label, dash in (("first_violation_s", "first violation", "dot"),
+                             ("onset_s", "onset (est.)", "dash")):  # fmt: skip
+        x = s.get(key)
+        if x is None:
+            continue
         shapes.append(
             {
                 "type": "line",
+                "name": label,
                 "x0": x,
                 "x1": x,
                 "yref": "paper",
                 "y0": 0,
                 "y1": 1,
-                "line": {"color": STATE_COLOURS["failed"], "dash": "dot"},
+                "line": {"color": STATE_COLOURS["failed"], "dash": dash, "width": 1},
             }
         )
-    return {"data": data, "layout": _layout(title, f"error [{unit}]", shapes=shapes)}
+        notes.append(
+            {
+                "x": x,
+                "y": 1.0 if key == "first_violation_s" else 0.92,
+                "yref": "paper",
+                "text": f"{label} {x:.0f} s",
+                "showarrow": False,
+                "xanchor": "left" if key == "first_violation_s" else "right",
+                "font": {"size": 10},
+            }
+        )
+    layout = _layout(title, f"error [{unit}]", shapes=shapes)
+    if notes:
+        layout["annotations"] = notes
+    return {"data": data, "layout": layout}
 
 
 def sensor_statistic_figure(series: dict[str, Any], sensor: str) -> Figure:
@@ -339,6 +359,7 @@ def series_from_stored(columns: dict[str, Any], report: dict[str, Any]) -> dict[
             "prior": {"tau_s": axis.get("tau_s") or 300.0, "sigma": axis.get("bias_sigma")},
             "state": entry.get("state"),
             "first_violation_s": entry.get("first_violation_s"),
+            "onset_s": entry.get("onset_s"),
         }
         if f"est_f_{name}" in columns:
             s["est_f"] = columns[f"est_f_{name}"]

@@ -513,6 +513,7 @@ def flight_view(session: Session, *, flight: Flight) -> dict[str, Any]:
                     "β_S max": e.get("beta_S_max"),
                     "F_S max": e.get("F_S_max"),
                     "first violation [s]": e.get("first_violation_s"),
+                    "onset (estimate) [s]": e.get("onset_s"),
                 },
                 "tolerances": e.get("tolerances") or {},
                 "evidence": e.get("evidence") or [],

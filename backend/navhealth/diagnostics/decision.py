@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -22,6 +22,8 @@ from .sensors import SensorSeries, onset_time
 STATES = ("serviceable", "degraded", "failed")
 #: the runner-up within this factor of the primary's exceedance makes the isolation ambiguous
 AMBIGUITY_FACTOR = 1.5
+#: evidence note of a sensor whose dates come from causal (forward) evidence
+CAUSAL_NOTE = "dated by causal (forward) evidence"
 
 _SENSOR_WORDS = {
     "accel": ("accelerometer", "Accelerometer"),
@@ -31,11 +33,20 @@ _SENSOR_WORDS = {
 
 @dataclass
 class UnitDecision:
-    """State of one unit (sensor axis, GNSS, baro) with its evidence."""
+    """State of one unit (sensor axis, GNSS, baro) with its evidence.
+
+    Two times date a violation. ``first_violation_s`` is when the evidence first actually
+    exceeded a tolerance: the earliest causal alarm when there is one, else the backward
+    statistic's first crossing (which can precede the fault: the smoother uses future data);
+    never an estimate extrapolated back. ``onset_s`` is the estimate of when the fault began
+    (a change point or a window start, resolution one filter epoch): it may precede
+    ``first_violation_s``, never follow it.
+    """
 
     unit: str
     state: str = "serviceable"
     first_violation_s: float | None = None
+    onset_s: float | None = None
     affected_by: str | None = None
     ambiguous: bool = False
     exceedance: float = 0.0  #: integrated ratio-to-threshold excess [s]
@@ -43,8 +54,22 @@ class UnitDecision:
     evidence: list[dict[str, Any]] = field(default_factory=list)
 
 
+class ChannelState(NamedTuple):
+    """Flight-level state of one forward channel (see :func:`channel_state`)."""
+
+    state: str
+    first_violation_s: float | None  #: end of the first window of the run out of tolerance
+    onset_s: float | None  #: start of that window
+    evidence: list[dict[str, Any]]
+
+
 def _worst(a: str, b: str) -> str:
     return a if STATES.index(a) >= STATES.index(b) else b
+
+
+def _earliest(a: float | None, b: float | None) -> float | None:
+    """The earlier of two optional times (None when both are)."""
+    return b if a is None else a if b is None else min(a, b)
 
 
 def channel_state(
@@ -57,8 +82,8 @@ def channel_state(
     N: int = 30,
     k_failed: int = 4,
     k_degraded: int = 3,
-) -> tuple[str, float | None, list[dict[str, Any]]]:
-    """Flight-level state of one forward channel, its onset and the evidence.
+) -> ChannelState:
+    """Flight-level state of one forward channel, its first violation, onset and evidence.
 
     Non-overlapping windows of N updates; under H0 each window's F exceeds eta^2_N with
     probability p (5.6e-3 at N = 30) independently, so a run of k windows above it occurs
@@ -67,11 +92,15 @@ def channel_state(
     (1.2e-6 per channel-hour at 10 Hz), ``degraded`` k_degraded = 3 (2.1e-4 per channel-hour,
     1.3e-3 per unit-hour), or more glitches than chance allows (Poisson mean 3.6e-3 per
     channel-hour: more than 2 + hours).
+
+    The first violation is the end of the run's first window (its F is known out of
+    tolerance from then on); the onset is that window's start (ALGORITHMS 7). A state from
+    the glitch count alone has neither.
     """
     ok = np.isfinite(beta)
     b, tb = beta[ok], t[ok]
     evidence: list[dict[str, Any]] = []
-    state, onset = "serviceable", None
+    state, onset, first = "serviceable", None, None
     for level, k in (("failed", k_failed), ("degraded", k_degraded)):
         F = window_means(b, N)
         tol = eta2(N, rule)
@@ -82,12 +111,14 @@ def channel_state(
             if run >= k:
                 start = w - k + 1
                 onset = float(tb[start * N])
+                first = float(tb[(start + 1) * N - 1])
                 evidence.append(
                     {
                         "statistic": f"F(N={N})",
                         "value": float(F[start : w + 1].max()),
                         "tolerance": tol,
                         "t_s": onset,
+                        "t_end_s": first,
                         "windows": k,
                     }
                 )
@@ -98,7 +129,7 @@ def channel_state(
     if n_glitches > 2 + hours and state == "serviceable":
         state = "degraded"
         evidence.append({"statistic": "glitches", "value": n_glitches, "tolerance": 2 + hours})
-    return state, onset, evidence
+    return ChannelState(state, first, onset, evidence)
 
 
 def _exceedance(series: SensorSeries, thr: float, step_s: float) -> float:
@@ -121,6 +152,10 @@ def sensor_decisions(
     candidate's fault hypothesis (e.g. :func:`isolation.likelihood_gains`): the best score is
     the failed sensor, ambiguous when the runner-up is within ``ambiguous_gap``. Without it,
     the largest and most persistent exceedance wins (ambiguous within a factor 1.5).
+
+    Each sensor out of tolerance is dated by its backward statistic alone here:
+    ``first_violation_s`` the first F_S crossing, ``onset_s`` the CUSUM change point before
+    it; :func:`refine_onsets` replaces both with causal evidence where there is some.
     """
     out: dict[str, UnitDecision] = {}
     for name, ser in series.items():
@@ -133,8 +168,9 @@ def sensor_decisions(
             if over.any():
                 i = int(np.argmax(over))
                 dec.state = level
-                dec.first_violation_s = onset_time(
-                    ser, float(ser.t_grid[i]), allowance=0.5 * (1.0 + thr[level])
+                dec.first_violation_s = float(ser.t_grid[i])
+                dec.onset_s = onset_time(
+                    ser, dec.first_violation_s, allowance=0.5 * (1.0 + thr[level])
                 )
                 dec.exceedance = _exceedance(ser, thr[level], step_s)
                 peak = int(np.nanargmax(np.where(fin, F, -np.inf)))
@@ -196,7 +232,7 @@ def sensor_decisions(
 
 def refine_onsets(
     sensors: dict[str, UnitDecision],
-    channel_states: dict[str, tuple[str, float | None, list[dict[str, Any]]]],
+    channel_states: dict[str, ChannelState],
     *,
     window_s: float,
     corrections: dict[str, list[tuple[float, float]]] | None = None,
@@ -205,34 +241,49 @@ def refine_onsets(
 
     Smoother residuals see a fault before it happens (d_i uses future data): with a
     Gauss-Markov prior of correlation time tau, a large step raises beta_S up to several tau
-    earlier, so the backward onset can precede the true one by minutes. Forward quantities
-    are causal: the change points of the sensor's own filter corrections
-    (:func:`sensors.correction_cusum`, ``corrections``) and the onsets of forward channels
-    out of tolerance. When any of them alarmed inside the sensor's violation span (the run
-    above threshold holding its peak, widened by a window before it), the earliest dates the
-    violation; otherwise the backward onset stands. Both are kept in the evidence.
+    earlier, so the backward dates can precede the true onset by minutes. Forward quantities
+    are causal: the CUSUM alarms of the sensor's own filter corrections
+    (:func:`sensors.correction_cusum`, ``corrections``: (change point, alarm) pairs) and the
+    forward channels out of tolerance (:func:`channel_state`). The ones attributable to the
+    sensor are those inside its violation span (the run above threshold holding its peak,
+    widened by a window before it: a CUSUM by its alarm, a channel by its onset). When there
+    are any, the earliest alarm (correction alarm, or end of a channel's first window out of
+    tolerance) is ``first_violation_s`` and the earliest of their change points and window
+    starts is ``onset_s``; otherwise the backward dates of :func:`sensor_decisions` stand.
+    Pairing each alarm with its own change point keeps ``onset_s <= first_violation_s``.
+    Both the backward and the causal dates are kept in the evidence.
     """
-    onsets = [o for st, o, _ in channel_states.values() if st != "serviceable" and o is not None]
     for d in sensors.values():
         if d.state == "serviceable" or d.first_violation_s is None or d.affected_by:
             continue
         lo, hi = d.violation_span_s or (d.first_violation_s, d.first_violation_s)
-        near = [o for o in onsets if lo - window_s <= o <= hi]
+        near = [
+            (c.onset_s, c.first_violation_s)
+            for c in channel_states.values()
+            if c.state != "serviceable"
+            and c.onset_s is not None
+            and c.first_violation_s is not None
+            and lo - window_s <= c.onset_s <= hi
+        ]
         own = [
-            onset
+            (onset, alarm)
             for onset, alarm in (corrections or {}).get(d.unit, [])
             if lo - window_s <= alarm <= hi
         ]
         if near or own:
             d.evidence.append(
                 {
-                    "note": "onset dated by causal (forward) evidence",
-                    "backward_onset_s": d.first_violation_s,
-                    "forward_channel_onsets_s": sorted(near),
-                    "correction_change_points_s": sorted(own),
+                    "note": CAUSAL_NOTE,
+                    "backward_first_violation_s": d.first_violation_s,
+                    "backward_onset_s": d.onset_s,
+                    "forward_channel_violations_s": sorted(a for _, a in near),
+                    "forward_channel_onsets_s": sorted(o for o, _ in near),
+                    "correction_alarms_s": sorted(a for _, a in own),
+                    "correction_change_points_s": sorted(o for o, _ in own),
                 }
             )
-            d.first_violation_s = min(near + own)
+            d.first_violation_s = min(a for _, a in near + own)
+            d.onset_s = min(o for o, _ in near + own)
 
 
 def attribute_to_aiding(
@@ -282,7 +333,7 @@ def attribute_to_aiding(
 
 
 def aiding_decisions(
-    channel_states: dict[str, tuple[str, float | None, list[dict[str, Any]]]],
+    channel_states: dict[str, ChannelState],
     sensors: dict[str, UnitDecision],
     *,
     aiding_blamed: bool = False,
@@ -290,11 +341,12 @@ def aiding_decisions(
     """GNSS and baro unit states from their channels, unless a sensor explains them.
 
     With ``aiding_blamed`` (see :func:`attribute_to_aiding`) the GNSS is at least ``failed``
-    when any of its channels is out of tolerance or glitching.
+    when any of its channels is out of tolerance or glitching. A unit's first violation and
+    onset are the earliest of its channels at the unit's state.
     """
     imu_failed = any(d.state == "failed" for d in sensors.values())
     units: dict[str, UnitDecision] = {}
-    for ch, (state, onset, evidence) in channel_states.items():
+    for ch, (state, first, onset, evidence) in channel_states.items():
         unit = "baro" if ch == "baro_alt" else "gnss"
         dec = units.setdefault(unit, UnitDecision(unit=unit))
         by_glitches = any(e.get("statistic") == "glitches" for e in evidence)
@@ -303,9 +355,10 @@ def aiding_decisions(
             dec.evidence.append({"channel": ch, "note": "explained by an IMU sensor failure"})
             state = "serviceable"
         if STATES.index(state) > STATES.index(dec.state):
-            dec.first_violation_s = onset
-        elif state == dec.state and onset is not None and dec.first_violation_s is not None:
-            dec.first_violation_s = min(dec.first_violation_s, onset)
+            dec.first_violation_s, dec.onset_s = first, onset
+        elif state == dec.state and state != "serviceable":
+            dec.first_violation_s = _earliest(dec.first_violation_s, first)
+            dec.onset_s = _earliest(dec.onset_s, onset)
         if aiding_blamed and unit == "gnss" and state != "serviceable":
             state = "failed"
         dec.state = _worst(dec.state, state)
@@ -316,12 +369,22 @@ def aiding_decisions(
 def advisories(
     decisions: dict[str, UnitDecision], *, imu_serial: str | None, gnss_serial: str | None
 ) -> list[dict[str, Any]]:
-    """Plain-language maintenance advisories for every unit not serviceable."""
+    """Plain-language maintenance advisories for every unit not serviceable.
+
+    A unit is dated by its onset estimate ("from about t = ... s"), else by its first
+    violation.
+    """
     out: list[dict[str, Any]] = []
     for name, d in decisions.items():
         if d.state == "serviceable":
             continue
-        when = f" from t = {d.first_violation_s:.0f} s" if d.first_violation_s is not None else ""
+        # the onset estimate says when the fault began; the first violation is the fallback
+        if d.onset_s is not None:
+            when = f" from about t = {d.onset_s:.0f} s"
+        elif d.first_violation_s is not None:
+            when = f" from t = {d.first_violation_s:.0f} s"
+        else:
+            when = ""
         ev = d.evidence[0] if d.evidence else {}
         stat = ""
         if "value" in ev and "tolerance" in ev:

@@ -38,12 +38,15 @@ def _job(ax: str, kind: str, mag: float, rep: int, seed: int) -> dict:
     r = cycle_flight(seed, T, (f"{ax}:{kind}:{ONSET:g}:{mag:g}sigma",))
     st = r["states"]
     failed = [k for k in IMU if st[k] == "failed"]
+    first, onset = r["first"][ax], r["onset"][ax]
     return {
         "ax": ax, "kind": kind, "mag": mag,
         "localized": st[ax] == "failed" and failed == [ax],
         "detected": st[ax] != "serviceable",
         "wrong": [k for k in failed if k != ax],
-        "delay": (r["first"][ax] - ONSET) if st[ax] == "failed" and r["first"][ax] else None,
+        "delay": first - ONSET if st[ax] == "failed" and first is not None else None,
+        "onset_err": onset - ONSET if st[ax] == "failed" and onset is not None else None,
+        "causal": st[ax] == "failed" and r["causal"][ax],
         "ambiguous": bool(r["ambiguous"].get(ax)),
     }  # fmt: skip
 
@@ -62,12 +65,17 @@ def run(ctx: Context) -> Section:
                 loc = np.mean([r["localized"] for r in cell])
                 det = np.mean([r["detected"] for r in cell])
                 d = [r["delay"] for r in cell if r["delay"] is not None]
+                e = [r["onset_err"] for r in cell if r["onset_err"] is not None]
+                causal = sum(r["causal"] for r in cell)
                 wrong = sorted({w for r in cell for w in r["wrong"]})
                 per_axis = {a: sum(r["localized"] for r in cell if r["ax"] == a) for a in axes}
                 unit = "sigma" if kind == "step" else "sigma/s"
                 rows.append((kind, typ, f"{m:g} {unit}", len(cell), f"{100 * loc:.0f} %",
                              f"{100 * det:.0f} %",
+                             f"{causal}/{len(d)}" if d else "–",
                              float(np.median(d)) if d else None, float(max(d)) if d else None,
+                             float(np.median(e)) if e else None,
+                             float(max(e, key=abs)) if e else None,
                              " ".join(f"{a[-1]}:{v}" for a, v in per_axis.items()),
                              ", ".join(wrong) or "none"))  # fmt: skip
                 curves.setdefault((kind, typ), []).append((m, loc, np.median(d) if d else np.nan))
@@ -82,11 +90,17 @@ def run(ctx: Context) -> Section:
         "filter model; each cell pools the three axes of the triad × "
         f"{1 if ctx.quick else 3} seeds. *Localized*: the faulty axis is `failed` and no other "
         "IMU axis is; *detected*: the faulty axis is not serviceable; delay = first violation "
-        "− fault start (localized flights). Ramp magnitudes are in model sigma per second "
+        "− fault start (flights where the faulty axis is `failed`), the first violation being "
+        "the earliest causal alarm attributed to the axis, or its backward F_S crossing when "
+        "there is none (*causally dated*: flights with a causal alarm, of those with a delay); "
+        "onset error = onset estimate − fault start (the change point behind "
+        "that alarm; it may precede the first violation; largest = the one of largest "
+        "magnitude, with its sign). Ramp magnitudes are in model sigma per second "
         "(after 800 s: 4, 16, 80 sigma).",
         "",
         table(["kind", "sensors", "size", "flights", "localized", "detected",
-               "median delay [s]", "max delay [s]", "localized per axis",
+               "causally dated", "median delay [s]", "max delay [s]", "median onset error [s]",
+               "largest onset error [s]", "localized per axis",
                "other axes failed"], rows),
     ]  # fmt: skip
     plt = pyplot()
