@@ -44,6 +44,10 @@ from navhealth.sensor_model import SENSORS, SensorModel
 REPORT_SCHEMA = "navhealth.report/1"
 #: a sensor state is used for identification where P_kk|E <= OBSERVABLE_RATIO * sigma_prior^2
 OBSERVABLE_RATIO = 0.5
+#: the identification fit leaves out lags below this fraction of the prior tau (tail fit,
+#: free amplitude): where the model is wrong, the smoother's error lag covariance is the
+#: model's, and its misfit sits at the short lags (docs/validation.md)
+TAIL_SKIP_FRAC = 0.2
 
 
 @dataclass
@@ -145,6 +149,7 @@ def _sensor_entry(
         "beta_S_max": ser.beta_s_max,
         "F_S_max": ser.F_s_max,
         "first_violation_s": dec.first_violation_s,
+        "onset_s": dec.onset_s,
         "bias_mean": bias_mean,
         "testable_fraction": ser.testable_fraction,
         "exceedance_s": dec.exceedance,
@@ -179,12 +184,13 @@ def identify_sensors(
     # after a failure the model is wrong for every coupled state: identify on what came before
     # the earliest sign of it (the backward span opens before the causal onset)
     starts = [
-        min(d.first_violation_s, (d.violation_span_s or (d.first_violation_s,))[0])
+        min(d.onset_s, (d.violation_span_s or (d.onset_s,))[0])
         for d in decisions.values()
-        if d.state == "failed" and d.first_violation_s is not None
+        if d.state == "failed" and d.onset_s is not None
     ]
     t_fail = min(starts) if starts else None
     out: dict[str, tuple[dict[str, Any] | None, dict[str, Any] | None, str | None]] = {}
+    lags = sm.error_lags
     for s, name in enumerate(SENSORS):
         axis = model.axis(name)
         k = 9 + s
@@ -193,11 +199,18 @@ def identify_sensors(
         if t_fail is not None:
             mask &= rec.t < t_fail
         # The smoothed estimate misses P_kk|E of the variance, and that missing part stays
-        # correlated (about the prior tau): add it back at every lag, not only at lag 0,
-        # or a weakly observable state reads a far too fast decay (docs/validation.md).
+        # correlated: add it back at every lag, not only at lag 0, or a weakly observable
+        # state reads a far too fast decay. The smoother's own lag covariance of its error
+        # is the exact correction; the prior tau is the fallback (docs/validation.md).
+        r_e = None
+        if lags is not None and k in lags.states and mask.any():
+            r_e = lags.acf(int(np.flatnonzero(lags.states == k)[0]), mask)
+            if not (np.isfinite(r_e[0]) and r_e[0] > 0):
+                r_e = None
         ident, acf = identify(
             sm.est[:, s], dt, tau_prior_s=axis.tau_s, mask=mask, smoothing_var=P,
-            sigma_prior=axis.bias_sigma, smoothing_error_tau_s=axis.tau_s,
+            sigma_prior=axis.bias_sigma, smoothing_error_tau_s=axis.tau_s, smoothing_acf=r_e,
+            skip_lags_s=TAIL_SKIP_FRAC * axis.tau_s if r_e is not None else 0.0,
         )  # fmt: skip
         out[name] = (ident.to_json(), acf.to_json() if acf is not None else None, ident.reason)
     return out
@@ -239,7 +252,8 @@ def analyze_flight(
     progress("forward", 0.0)
     rec = run_forward(log, model, options.filter)
     progress("smoothing", 0.4)
-    sm = smooth(rec)
+    # the sensor biases' smoothing-error lag covariance feeds their identification (step 7)
+    sm = smooth(rec, error_lag_states=range(9, 15))
     progress("diagnosis", 0.8)
     channels: dict[str, Any] = {}
     glitches: list[dict[str, Any]] = []
@@ -251,15 +265,17 @@ def analyze_flight(
         )
         if st is None:
             continue
-        state, onset, evidence = channel_state(
+        cs = channel_state(
             rec.beta[:, j],
             rec.t,
             n_glitches=len(st.glitches),
             hours=hours,
             rule=options.tolerance_rule,
         )
-        channel_states[name] = (state, onset, evidence)
-        channels[name] = dict(st.to_json(), state=state, first_violation_s=onset)
+        channel_states[name] = cs
+        channels[name] = dict(
+            st.to_json(), state=cs.state, first_violation_s=cs.first_violation_s, onset_s=cs.onset_s
+        )
         glitches += [dict(g, channel=name) for g in st.glitches]
     glitches.sort(key=lambda g: g["t_s"])
 
@@ -298,6 +314,7 @@ def analyze_flight(
         sensors[name] = {
             "state": dec.state,
             "first_violation_s": dec.first_violation_s,
+            "onset_s": dec.onset_s,
             "evidence": dec.evidence,
         }
     progress("identification", 0.9)

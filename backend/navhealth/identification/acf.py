@@ -49,6 +49,9 @@ class AcfEstimate:
         Lag covariance R_e(m) of the smoothing error on the same lag grid (the smoother's own
         ``ErrorLagCovariance``, averaged over usable pairs, scaled so R_e(0) = smoothing_var).
         When present it is the step-7 correction and ``smoothing_error_tau_s`` is not used.
+    skip_lags_s : float
+        Tail fit of this record (lags below it left out, free amplitude; 0: full fit), set by
+        ``identify(..., skip_lags_s=...)``; pooling repeats it unless told otherwise.
     """
 
     dt_s: float
@@ -60,6 +63,7 @@ class AcfEstimate:
     mask_runs: tuple[int, ...] | None = None
     smoothing_error_tau_s: float | None = None
     smoothing_acf: NDArray[np.float64] | None = None
+    skip_lags_s: float = 0.0
 
     @property
     def n_samples(self) -> int:
@@ -89,6 +93,7 @@ class AcfEstimate:
             "smoothing_acf": None
             if self.smoothing_acf is None
             else [float(v) for v in self.smoothing_acf],
+            "skip_lags_s": float(self.skip_lags_s),
         }
 
     @classmethod
@@ -113,6 +118,7 @@ class AcfEstimate:
                 mask_runs=None if runs is None else tuple(int(v) for v in runs),
                 smoothing_error_tau_s=None if tau_e is None else float(tau_e),
                 smoothing_acf=None if sacf is None else np.asarray(sacf, dtype=float),
+                skip_lags_s=float(d.get("skip_lags_s", 0.0)),
             )
         except (KeyError, TypeError) as exc:
             raise ValueError(f"ACF estimate: missing or malformed field ({exc})") from None
@@ -122,8 +128,8 @@ class AcfEstimate:
             est.smoothing_acf.shape != (lags + 1,) or not np.all(np.isfinite(est.smoothing_acf))
         ):
             raise ValueError(f"ACF estimate: smoothing_acf needs {lags + 1} finite entries")
-        if not est.dt_s > 0 or np.any(counts < 0):
-            raise ValueError("ACF estimate: need dt_s > 0 and counts >= 0")
+        if not est.dt_s > 0 or np.any(counts < 0) or not est.skip_lags_s >= 0:
+            raise ValueError("ACF estimate: need dt_s > 0, counts >= 0 and skip_lags_s >= 0")
         return est
 
 

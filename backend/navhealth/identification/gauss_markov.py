@@ -227,8 +227,9 @@ def _fit_rows(
     rho = np.where(ok, r1 / np.where(ok, r0, 1.0), 0.5)
     a0 = np.where(ok, -np.log(rho) / dt, alpha_prior)  # lag-1 Yule-Walker start
     L = np.clip(np.rint(0.25 / (a0 * dt)), min(5, Lcap), Lcap).astype(np.int64)
-    if m0 > 0:  # tail fit: at least 5 lags beyond the skipped ones, up to the cap
-        L = np.clip(np.maximum(L, 4 * m0), min(m0 + 5, Lcap), Lcap).astype(np.int64)
+    if m0 > 0:  # tail fit: every lag from the skipped ones up to the cap (M/10)
+        # (a lag-1 based L would again be set by the short lags the tail fit leaves out)
+        L = np.full(N, Lcap, dtype=np.int64)
     Lc = int(L.max())  # only the lags some row uses
     R = R[:, : Lc + 1].astype(float)
     m = np.arange(1, Lc + 1)
@@ -376,6 +377,8 @@ def _identify(
             n_rec,
             method,
         )
+    if not skip_lags_s > 0:  # the records' own setting (pooling repeats the per-flight fit)
+        skip_lags_s = max(a.skip_lags_s for a in acfs)
     design = _Design.from_acfs(acfs, skip_lags_s)
     if design.m0 > 0:
         method = method.replace("ls-acf", "ls-acf-tail")
@@ -605,6 +608,8 @@ def identify(
         if not (np.isfinite(smoothing_error_tau_s) and smoothing_error_tau_s > 0):
             raise ValueError(f"smoothing_error_tau_s must be > 0, got {smoothing_error_tau_s}")
         acf = dataclasses.replace(acf, smoothing_error_tau_s=float(smoothing_error_tau_s))
+    if skip_lags_s > 0:
+        acf = dataclasses.replace(acf, skip_lags_s=float(skip_lags_s))
     if smoothing_acf is not None and acf.n_samples > 0 and acf.smoothing_var > 0:
         acf = dataclasses.replace(
             acf, smoothing_acf=_decimated_error_acf(smoothing_acf, k, acf, tau_prior_s)
