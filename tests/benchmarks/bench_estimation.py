@@ -285,8 +285,19 @@ def _speed() -> None:
         )
         if not sf:
             nb15 = rec.nbytes
+            rec15, ts15 = rec, ts
         else:
             nb21 = rec.nbytes
+    # the cycle also samples the sensor biases' smoothing-error lag covariance (identification)
+    t_lag = math.inf
+    for _ in range(2):
+        t0 = time.perf_counter()
+        smooth(rec15, error_lag_states=range(9, 15))
+        t_lag = min(t_lag, time.perf_counter() - t0)
+    print(
+        f"smooth with the error lag covariance of the 6 sensor biases (the cycle's call): "
+        f"{t_lag:.3f} s vs {ts15:.3f} s plain in this run ({t_lag / ts15:.2f}x)"
+    )
     for n, sign, dx, xm, dd, dm, dP in checks:
         print(
             f"check {n} states, baseline vs fast on the slice: max|dx_filt| {dx:.1e} "

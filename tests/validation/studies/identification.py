@@ -13,11 +13,11 @@ SEED0 = 17000
 TAU_TRUE, TAU_PRIOR = 1000.0, 300.0
 SIGMAS = {"mid-grade": None, "0.5 deg/h": 2.42e-6}
 SENSORS = ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")
-SKIP_FRAC = 0.2  # tail fit: lags < 0.2 tau_prior left out
 OBS = 0.5  # the cycle's OBSERVABLE_RATIO
-METHODS = ("cycle", "corrected", "corrected_p", "tail", "truth")
-CHECKED = ("cycle", "corrected", "corrected_p")
-TUNE = "corrected_p"  # the proposed method; its pooled result tunes the model
+METHODS = ("cycle", "full", "prior_tau", "truth")
+CHECKED = ("cycle",)
+TUNE = "cycle"  # the report's identification tunes the model
+LAG_CHECK_S = (0.0, 30.0, 60.0, 120.0, 240.0, 360.0)  # lags of the R_e consistency table
 
 
 def _counts(quick: bool) -> tuple[int, int, int, float]:
@@ -64,28 +64,46 @@ def _job(seed: int, T: float, sigma: float | None) -> dict:
         out["acf"][("cycle", name)] = e.get("acf")
         P = sm.P_smooth_diag[:, 9 + s]
         mask = P <= OBS * ax.bias_sigma**2
-        if e["state"] == "failed" and e.get("first_violation_s") is not None:
-            mask &= rec.t < e["first_violation_s"]
+        if e["state"] == "failed" and e.get("onset_s") is not None:
+            mask &= rec.t < e["onset_s"]
         boot = 200 if name == "gyro_x" else 0
         it, acf = identify(sm.est[:, s], dt, tau_prior_s=ax.tau_s, mask=mask, smoothing_var=P,
                            bootstrap=boot, seed=seed, smoothing_error_tau_s=ax.tau_s)  # fmt: skip
-        out["corrected"][name] = it.to_json()
-        out["acf"][("corrected", name)] = acf.to_json()
-        p_rel = float(np.mean(P[mask])) / ax.bias_sigma**2 if mask.any() else 1.0
+        out["prior_tau"][name] = it.to_json()
+        out["acf"][("prior_tau", name)] = acf.to_json()
+        r_e = sm.error_lags.acf(s, mask)
         it, acf = identify(sm.est[:, s], dt, tau_prior_s=ax.tau_s, mask=mask, smoothing_var=P,
-                           bootstrap=boot, seed=seed,
-                           smoothing_error_tau_s=ax.tau_s * min(1.0, p_rel))  # fmt: skip
-        out["corrected_p"][name] = it.to_json()
-        out["acf"][("corrected_p", name)] = acf.to_json()
-        it, acf = identify(sm.est[:, s], dt, tau_prior_s=ax.tau_s, mask=mask, smoothing_var=P,
-                           bootstrap=boot, seed=seed, skip_lags_s=SKIP_FRAC * ax.tau_s)  # fmt: skip
-        out["tail"][name] = it.to_json()
-        out["acf"][("tail", name)] = acf.to_json()
+                           bootstrap=boot, seed=seed, smoothing_acf=r_e)  # fmt: skip
+        out["full"][name] = it.to_json()
+        out["acf"][("full", name)] = acf.to_json()
         truth = (log.truth.accel_err if s < 3 else log.truth.gyro_err)[rec.k, s % 3]
+        out.setdefault("lagcheck", {})[name] = _lag_check(truth - sm.est[:, s], sm, s, dt)
         it, acf = identify(truth, dt, tau_prior_s=ax.tau_s, bootstrap=boot, seed=seed)
         out["truth"][name] = it.to_json()
         out["acf"][("truth", name)] = acf.to_json()
     out["beta"] = _beta_stats(js, sm)
+    return out
+
+
+def _lag_check(err: np.ndarray, sm, s: int, dt: float) -> dict:
+    """Sums of the actual smoothing error's lag products and of the smoother's prediction.
+
+    At the lags ``LAG_CHECK_S``, over the smoother's own start epochs (all epochs usable):
+    sum over starts of e_{j-m} e_j and of the predicted Cov(e_{j-m}, e_j), and their count;
+    summed over flights, their ratio is a Monte-Carlo check of the lag covariance.
+    """
+    el = sm.error_lags
+    j = np.arange(el.cov.shape[0]) * el.stride
+    out = {}
+    for lag_s in LAG_CHECK_S:
+        m = int(round(lag_s / dt))
+        pred = el.acf(s)  # dense over lags 0..L
+        if m >= pred.size:
+            continue
+        ok = j - m >= 0
+        emp = float(np.sum(err[j[ok] - m] * err[j[ok]]))
+        # the mean prediction over the same starts (the dense curve is already that mean)
+        out[lag_s] = (emp, float(pred[m]) * int(ok.sum()), int(ok.sum()))
     return out
 
 
@@ -125,6 +143,7 @@ def _fmt_ci(ident) -> str:
 
 
 def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[list, str, dict]:
+    from navhealth.cycle import TAIL_SKIP_FRAC
     from navhealth.identification import AcfEstimate, pool, tune_model
     from navhealth.sensor_model import parse_model
 
@@ -157,14 +176,13 @@ def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[li
     lines += [
         f"**{label}** (gyro x sigma = {prior.gyro.x.bias_sigma:.3g} rad/s in truth and prior). "
         f"Per flight, gyro x ({n} flights of {T:.0f} s): *cycle* = the report's `identified` "
-        "(current `cycle.identify_sensors`: plain fit, sigma^2 = R_0 + mean P_kk|E); "
-        "*corrected* = the proposed fit on the same smoothed estimate with the smoothing-error "
-        "correction of ALGORITHMS 6.2 step 7 (`smoothing_error_tau_s = tau_prior`); "
-        "*corrected_p* = the same with the smoothing error's correlation time shortened by "
-        "the information gained, `smoothing_error_tau_s = tau_prior * mean(P_kk|E)/sigma^2` "
-        "(for a Gauss-Markov state observed in white noise the smoothing error decorrelates at "
-        "rate alpha sigma^2/P_s); *tail* = "
-        f"tail fit (`skip_lags_s = {SKIP_FRAC} tau_prior`, free amplitude); *truth* = the same "
+        "(`cycle.identify_sensors`: the ACF of the smoothed estimate plus the smoother's own "
+        "lag covariance of its error, R_x(m) = R_xhat(m) + R_e(m), ALGORITHMS 6.2 step 7); "
+        f"the fit leaves out lags below {TAIL_SKIP_FRAC} tau_prior and fits the amplitude freely "
+        "(`cycle.TAIL_SKIP_FRAC`); *full* = the same corrected ACF fitted from lag 0 with "
+        "sigma^2 = R_0; "
+        "*prior_tau* = the earlier approximation R_e(m) = mean P_kk|E exp(-t/tau_prior), full "
+        "fit; *truth* = the same "
         "estimator on the true Gauss-Markov error at the filter epochs (what the estimator can "
         "do on the process itself).",
         "",
@@ -180,8 +198,8 @@ def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[li
             acfs = [AcfEstimate.from_json(r["acf"][(meth, s)]) for r in res[:n_pool]
                     if r["acf"].get((meth, s))]  # fmt: skip
             tau_p = prior.axis(s).tau_s
-            skip = SKIP_FRAC * tau_p if meth == "tail" else 0.0
-            te = tau_p if meth == "corrected" else None  # corrected_p: stored per record
+            skip = 0.0  # each record carries its own fit setting
+            te = tau_p if meth == "prior_tau" else None
             idn = None
             if acfs:
                 idn = pool(acfs, tau_prior_s=tau_p, seed=1, skip_lags_s=skip,
@@ -203,6 +221,38 @@ def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[li
         "",
         table(["input", "sensor", "true tau [s]", "pooled tau [s]", "95 % interval [s]",
                "tau/true - 1", "reported rel. sd(alpha)", "quality / reason"], prow),
+        "",
+    ]  # fmt: skip
+    # Monte-Carlo check of the smoother's error lag covariance against the actual errors
+    lrow, worst = [], 0.0
+    for name in SENSORS:
+        cells = []
+        p0 = None
+        for lag_s in LAG_CHECK_S:
+            got = [r["lagcheck"][name][lag_s] for r in res if lag_s in r["lagcheck"][name]]
+            if not got:
+                cells.append("–")
+                continue
+            emp, pred, cnt = (sum(g[i] for g in got) for i in range(3))
+            emp, pred = emp / cnt, pred / cnt
+            if lag_s == 0.0:
+                p0 = pred
+            cells.append(f"{emp / p0:.3f} / {pred / p0:.3f}")
+            if name != "gyro_x":
+                worst = max(worst, abs(emp - pred) / p0)
+        lrow.append((name, f"{p0:.3g}", *cells))
+    checks.append(Check(f"[{label}] the smoother's predicted smoothing-error lag covariance "
+                        "matches the actual errors' (Monte Carlo over the flights; correctly "
+                        "modelled axes): |empirical - predicted| <= 0.2 x predicted variance "
+                        "at every tabulated lag", worst <= 0.2,
+                        f"worst {worst:.3f} x predicted variance"))  # fmt: skip
+    lines += [
+        f"Smoothing-error lag covariance, empirical / predicted, both over the predicted lag-0 "
+        f"variance (mean over the smoother's start epochs of {n} flights; the empirical one "
+        "from the true errors; gyro x is mis-modelled, so its prediction is the model's):",
+        "",
+        table(["sensor", "predicted variance", *[f"lag {v:.0f} s" for v in LAG_CHECK_S]],
+              lrow),
         "",
     ]  # fmt: skip
     for meth in CHECKED:
@@ -270,10 +320,13 @@ def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[li
     d_before = sum(abs(agg(before, "beta_mean", c) - 1) for c in chans)
     d_after = sum(abs(agg(after, "beta_mean", c) - 1) for c in chans)
     gx_b, gx_a = abs(agg(before, "beta_s_gx") - 1), abs(agg(after, "beta_s_gx") - 1)
+    n_adopted = sum(bool(e["adopted"]) for e in dec.values())
+    # with nothing adopted the re-run repeats the prior model: nothing to show, not a pass
     checks.append(Check(f"[{label}] after tuning, re-running with the tuned model brings the "
                         "beta statistics closer to nominal",
-                        d_after <= d_before and gx_a <= gx_b,
-                        f"sum |mean beta - 1| over channels {d_before:.4f} -> {d_after:.4f}; "
+                        n_adopted > 0 and d_after <= d_before and gx_a <= gx_b,
+                        f"{n_adopted} axes adopted; sum |mean beta - 1| over channels "
+                        f"{d_before:.4f} -> {d_after:.4f}; "
                         f"gyro_x |mean beta_S - 1| {gx_b:.3f} -> {gx_a:.3f}"))  # fmt: skip
     lines += [
         f"Beta statistics on {n_re} fresh flights (seeds {re_seeds[0]}–{re_seeds[-1]}) flown with "
@@ -327,20 +380,19 @@ def run(ctx: Context) -> Section:
         parts.append(savefig(fig, ctx, "identification_tau"))
     n, *_ = _counts(ctx.quick)
     notes = (
-        "The cycle's current identification (`cycle.identify_sensors`: plain fit with "
-        "sigma^2 = R_0 + mean P_kk|E on the smoothed estimate) adds the smoothing variance at "
-        "lag 0 only, but the smoothing error of a weakly observable state (mean P_kk|E about "
-        "0.4 sigma^2 for the horizontal gyros) is correlated over tens to hundreds of seconds, "
-        "so the fit reads the missing variance as a fast decay and its intervals are mostly "
-        "unbounded above (never adopted). Both corrections add a modelled smoothing-error ACF "
-        "R_e(m) = P exp(-t/tau_e) at every lag (ALGORITHMS 6.2 step 7). With tau_e = tau_prior "
-        "(*corrected*) the paper's gyro x is found within the +-35 % bound, but R_e is "
-        "over-estimated at long lags on the correctly modelled weakly observable axes, whose "
-        "tau then comes out too long and is adopted; with tau_e = tau_prior P/sigma^2 "
-        "(*corrected_p*) the other axes are right and gyro x comes out too short. The exact "
-        "R_e(m) = mean_l [C_l ... C_{l+m-1} P_{l+m|E}]_kk needs the smoother's gains, which "
-        "the smoother does not export. Point estimates are median-unbiased (inside their "
-        "intervals). The *truth* rows show what the estimator achieves on the process itself."
+        "The smoothed estimate of a weakly observable state misses its smoothing error, which "
+        "is correlated over tens to hundreds of seconds, so its ACF alone reads a far too fast "
+        "decay. The cycle adds back the smoother's own lag covariance of that error "
+        "(ALGORITHMS 6.2 step 7), Cov(e_i, e_j) = C_i ... C_{j-1} P_{j|E} with the RTS gains "
+        "C_i, chained backward during the smoothing sweep from a few start epochs "
+        "(`estimation.ErrorLagCovariance`); the estimate being orthogonal to its error, "
+        "R_x = R_xhat + R_e is exact when the model is right. The earlier approximation "
+        "R_e(m) = P exp(-t/tau_prior) (*prior_tau*) over-estimates R_e at long lags on the "
+        "correctly modelled axes (their smoothing error decorrelates faster than the prior), "
+        "whose tau then came out too long and was adopted. For the mis-modelled gyro x the "
+        "prediction is the prior model's, an approximation that iterated tuning refines. "
+        "Point estimates are median-unbiased (inside their intervals). The *truth* rows show "
+        "what the estimator achieves on the process itself."
     )
     n_flights = len(cases) * (n + 2 * _counts(ctx.quick)[2])
     return Section(NAME, TITLE, "\n\n".join(parts), checks,
