@@ -26,7 +26,12 @@ from navhealth.diagnostics.decision import (
     sensor_decisions,
 )
 from navhealth.diagnostics.isolation import AMBIGUOUS_LOGLIK, likelihood_gains
-from navhealth.diagnostics.sensors import SensorSeries, correction_cusum, sensor_series
+from navhealth.diagnostics.sensors import (
+    SensorSeries,
+    correction_cusum,
+    estimate_envelope,
+    sensor_series,
+)
 from navhealth.diagnostics.tolerances import tolerances_for
 from navhealth.estimation import (
     CHANNELS,
@@ -139,6 +144,17 @@ class Report:
 
         data = np.column_stack([rec.t[sel], block(sm.nav[sel]), block(rec.nav[sel])])
         return cols + [c + "_f" for c in cols[1:]], data
+
+
+def _prior_sigma(model: SensorModel, name: str) -> float:
+    """Prior standard deviation of a sensor's bias state, turn-on part included.
+
+    The filter starts the state at this sigma (``run_forward``). Its model lets the turn-on
+    part decay; keeping it all flight only widens the envelope, and a constant turn-on bias
+    (as simulated) does stay in the truth's prior.
+    """
+    axis = model.axis(name)
+    return math.hypot(axis.bias_sigma, axis.turn_on_bias_sigma or 0.0)
 
 
 def _sensor_entry(
@@ -301,7 +317,21 @@ def analyze_flight(
         for s, name in enumerate(SENSORS)
         if decisions[name].state != "serviceable"
     }
-    refine_onsets(decisions, channel_states, window_s=window_s, corrections=corrections)
+    # the slowly observable faults (gyros) show in the running estimate before any correction
+    estimates = {
+        name: estimate_envelope(
+            rec.t,
+            rec.est[:, s],
+            rec.P_diag[:, 9 + s],
+            sigma=_prior_sigma(model, name),
+            tau_s=model.axis(name).tau_s,
+        )
+        for s, name in enumerate(SENSORS)
+        if decisions[name].state != "serviceable"
+    }
+    refine_onsets(
+        decisions, channel_states, window_s=window_s, corrections=corrections, estimates=estimates
+    )
     blamed = attribute_to_aiding(decisions, glitches, hours=hours, window_s=window_s)
     units = aiding_decisions(channel_states, decisions, aiding_blamed=blamed)
     sensors: dict[str, Any] = {

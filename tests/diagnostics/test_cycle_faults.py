@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from navhealth.cycle import analyze_flight
+from navhealth.diagnostics.decision import CAUSAL_NOTE
 from navhealth.estimation.consistency import true_state
 from navhealth.sensor_model import SENSORS, default_model
 from navhealth.simulation import simulate_flight
@@ -55,6 +56,26 @@ def test_step_on_each_axis_is_localized(model, sensor):
     for other in SENSORS:
         if other != sensor and doc["sensors"][other]["state"] != "serviceable":
             pytest.fail(f"{other} is {doc['sensors'][other]['state']} for a {sensor} fault")
+
+
+@pytest.mark.parametrize("gyro", GYROS)
+def test_gyro_step_is_dated_causally(model, gyro):
+    """A 20-sigma gyro step at 500 s: dated by the forward estimate leaving its envelope.
+
+    The smoother sees the step minutes early, so the backward crossing precedes it; the causal
+    date does not. Measured on this flight (seed 33): first violation 125-200 s after the
+    step, onset 38-118 s after it. The onset is where the estimate's excursion left its
+    1.5-sigma envelope, and a gyro step takes tens of seconds to lift the estimate out of it
+    (on the sensitivity study's 9 flights with 20-sigma gyro steps: 12-105 s).
+    """
+    log = simulate_flight(duration_s=1200.0, seed=33, faults=[f"{gyro}:step:500:20sigma"])
+    entry = analyze_flight(log, model).to_json()["sensors"][gyro]
+    assert entry["state"] == "failed"
+    (note,) = [e for e in entry["evidence"] if e.get("note") == CAUSAL_NOTE]
+    assert note["backward_first_violation_s"] < 500.0  # the smoother's early view
+    assert entry["first_violation_s"] in note["estimate_alarms_s"]
+    assert 500.0 <= entry["first_violation_s"] <= 740.0
+    assert 480.0 <= entry["onset_s"] <= min(entry["first_violation_s"], 650.0)
 
 
 def test_healthy_flight_has_no_finding(model):

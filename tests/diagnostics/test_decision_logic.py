@@ -17,7 +17,12 @@ from navhealth.diagnostics.decision import (
     refine_onsets,
     sensor_decisions,
 )
-from navhealth.diagnostics.sensors import onset_time, sensor_series, windowed_mean
+from navhealth.diagnostics.sensors import (
+    EnvelopeTest,
+    onset_time,
+    sensor_series,
+    windowed_mean,
+)
 
 
 def test_tolerance_constants():
@@ -168,6 +173,32 @@ def test_onset_never_follows_the_first_violation():
     d = dec["accel_x"]
     assert (d.first_violation_s, d.onset_s) == (502.9, 499.5)
     assert d.onset_s <= d.first_violation_s
+
+
+def test_estimate_envelope_alarm_dates_a_slowly_observed_fault():
+    """A gyro step: no correction alarm in the span, the estimate's alarm dates it."""
+    dec = {"gyro_y": _failed("gyro_y", 310.0, 250.0, (310.0, 1200.0))}
+    estimates = {"gyro_y": EnvelopeTest(4.68, [(120.0, 150.0), (472.0, 535.2)])}  # 1st: outside
+    refine_onsets(
+        dec, {}, window_s=120.0, corrections={"gyro_y": [(560.0, 590.0)]}, estimates=estimates
+    )
+    d = dec["gyro_y"]
+    assert (d.first_violation_s, d.onset_s) == (535.2, 472.0)
+    note = d.evidence[-1]
+    assert note["estimate_alarms_s"] == [535.2] and note["estimate_change_points_s"] == [472.0]
+    assert note["estimate_envelope_k"] == 4.68 and note["correction_alarms_s"] == [590.0]
+    # the earliest alarm wins whichever test raised it, each paired with its change point
+    dec = {"gyro_y": _failed("gyro_y", 310.0, 250.0, (310.0, 1200.0))}
+    refine_onsets(
+        dec, {}, window_s=120.0, corrections={"gyro_y": [(430.0, 520.0)]}, estimates=estimates
+    )
+    assert (dec["gyro_y"].first_violation_s, dec["gyro_y"].onset_s) == (520.0, 430.0)
+    # a sharper alarm first: the estimate's (coarse) change point is no onset candidate
+    dec = {"gyro_y": _failed("gyro_y", 310.0, 250.0, (310.0, 1200.0))}
+    refine_onsets(
+        dec, {}, window_s=120.0, corrections={"gyro_y": [(505.0, 510.0)]}, estimates=estimates
+    )
+    assert (dec["gyro_y"].first_violation_s, dec["gyro_y"].onset_s) == (510.0, 505.0)
 
 
 def test_without_causal_evidence_the_backward_dates_stand():

@@ -17,7 +17,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .channels import eta2, window_means
-from .sensors import SensorSeries, onset_time
+from .sensors import EnvelopeTest, SensorSeries, onset_time
 
 STATES = ("serviceable", "degraded", "failed")
 #: the runner-up within this factor of the primary's exceedance makes the isolation ambiguous
@@ -236,6 +236,7 @@ def refine_onsets(
     *,
     window_s: float,
     corrections: dict[str, list[tuple[float, float]]] | None = None,
+    estimates: dict[str, EnvelopeTest] | None = None,
 ) -> None:
     """Date a sensor's violation with causal evidence (combined criterion).
 
@@ -243,15 +244,21 @@ def refine_onsets(
     Gauss-Markov prior of correlation time tau, a large step raises beta_S up to several tau
     earlier, so the backward dates can precede the true onset by minutes. Forward quantities
     are causal: the CUSUM alarms of the sensor's own filter corrections
-    (:func:`sensors.correction_cusum`, ``corrections``: (change point, alarm) pairs) and the
-    forward channels out of tolerance (:func:`channel_state`). The ones attributable to the
-    sensor are those inside its violation span (the run above threshold holding its peak,
-    widened by a window before it: a CUSUM by its alarm, a channel by its onset). When there
-    are any, the earliest alarm (correction alarm, or end of a channel's first window out of
-    tolerance) is ``first_violation_s`` and the earliest of their change points and window
-    starts is ``onset_s``; otherwise the backward dates of :func:`sensor_decisions` stand.
-    Pairing each alarm with its own change point keeps ``onset_s <= first_violation_s``.
-    Both the backward and the causal dates are kept in the evidence.
+    (:func:`sensors.correction_cusum`, ``corrections``: (change point, alarm) pairs), the
+    alarms of its running estimate leaving its prior envelope
+    (:func:`sensors.estimate_envelope`, ``estimates``; the evidence of faults the filter
+    observes only slowly, such as gyro steps, whose single corrections stay within noise) and
+    the forward channels out of tolerance (:func:`channel_state`). The ones attributable to
+    the sensor are those inside its violation span (the run above threshold holding its peak,
+    widened by a window before it: a sensor's own test by its alarm, a channel by its onset).
+    When there are any, the earliest alarm (correction or estimate alarm, or end of a
+    channel's first window out of tolerance) is ``first_violation_s`` and the earliest of
+    their change points and window starts is ``onset_s``; otherwise the backward dates of
+    :func:`sensor_decisions` stand. The estimate test's change point is the coarsest (where
+    the excursion that ended in the alarm left the inner envelope, which noise may have done
+    before the fault), so it counts only when its alarm is the first violation. Pairing each
+    alarm with its own change point keeps ``onset_s <= first_violation_s``. Both the backward
+    and the causal dates are kept in the evidence.
     """
     for d in sensors.values():
         if d.state == "serviceable" or d.first_violation_s is None or d.affected_by:
@@ -270,20 +277,29 @@ def refine_onsets(
             for onset, alarm in (corrections or {}).get(d.unit, [])
             if lo - window_s <= alarm <= hi
         ]
-        if near or own:
-            d.evidence.append(
-                {
-                    "note": CAUSAL_NOTE,
-                    "backward_first_violation_s": d.first_violation_s,
-                    "backward_onset_s": d.onset_s,
-                    "forward_channel_violations_s": sorted(a for _, a in near),
-                    "forward_channel_onsets_s": sorted(o for o, _ in near),
-                    "correction_alarms_s": sorted(a for _, a in own),
-                    "correction_change_points_s": sorted(o for o, _ in own),
-                }
-            )
-            d.first_violation_s = min(a for _, a in near + own)
-            d.onset_s = min(o for o, _ in near + own)
+        env = (estimates or {}).get(d.unit)
+        drift = [(o, a) for o, a in (env.events if env else []) if lo - window_s <= a <= hi]
+        if near or own or drift:
+            note: dict[str, Any] = {
+                "note": CAUSAL_NOTE,
+                "backward_first_violation_s": d.first_violation_s,
+                "backward_onset_s": d.onset_s,
+                "forward_channel_violations_s": sorted(a for _, a in near),
+                "forward_channel_onsets_s": sorted(o for o, _ in near),
+                "correction_alarms_s": sorted(a for _, a in own),
+                "correction_change_points_s": sorted(o for o, _ in own),
+            }
+            if env is not None:
+                note["estimate_alarms_s"] = sorted(a for _, a in drift)
+                note["estimate_change_points_s"] = sorted(o for o, _ in drift)
+                note["estimate_envelope_k"] = env.threshold
+            d.evidence.append(note)
+            first = min(a for _, a in near + own + drift)
+            # the estimate's change point is coarse (the excursion it opens may have begun as
+            # noise before the fault): it is a candidate only when its alarm came first
+            sharp = near + own + [(o, a) for o, a in drift if a == first]
+            d.first_violation_s = first
+            d.onset_s = min(o for o, _ in sharp)
 
 
 def attribute_to_aiding(

@@ -5,14 +5,22 @@ Smoother residuals are strongly autocorrelated (tens to hundreds of seconds), so
 over a *time* window (default 120 s) evaluated on a coarse grid, and its flight maximum is
 compared with thresholds calibrated by Monte Carlo on the healthy model
 (:mod:`navhealth.diagnostics.calibration`), not with the forward eta^2_N.
+
+The causal per-sensor tests on the forward filter that date a violation the backward
+statistics found are here too: the CUSUM of a state's corrections (:func:`correction_cusum`)
+and its running estimate leaving the prior envelope (:func:`estimate_envelope`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import brentq
+from scipy.stats import norm
 
 FloatArray = NDArray[np.float64]
 
@@ -21,6 +29,16 @@ WINDOW_S = 120.0
 STEP_S = 1.0
 #: a window needs this fraction of testable samples to be evaluated
 MIN_TESTABLE = 0.5
+#: false-alarm budget of the estimate-envelope test per sensor and flight-hour: the ``failed``
+#: budget of ALGORITHMS 7 (the test only dates sensors already out of tolerance)
+ENVELOPE_BUDGET = 1e-3
+#: the change point is where the excursion that ended in an alarm left this envelope of the
+#: signed normalised estimate (inside it 87 % of the time under H0). The 1-sigma envelope let
+#: noise excursions that ran into a gyro step date it up to 76 s early (sensitivity study);
+#: this one dates it late, by the tens of seconds the step takes to lift the estimate out.
+ENVELOPE_INNER = 1.5
+#: floor of the normalising variance, as a fraction of the prior variance
+ENVELOPE_FLOOR = 1e-2
 
 
 @dataclass
@@ -151,3 +169,115 @@ def correction_cusum(
                 out.append((float(t[min(last0 + 1, i)]), float(t[i])))
                 g, last0 = 0.0, i
     return sorted(out)
+
+
+class EnvelopeTest(NamedTuple):
+    """Result of :func:`estimate_envelope` on one sensor state."""
+
+    threshold: float  #: k, the bound on |z| for the flight's false-alarm budget
+    events: list[tuple[float, float]]  #: (change point, alarm) times, in time order
+
+
+def envelope_threshold(theta: float, hours: float, budget: float = ENVELOPE_BUDGET) -> float:
+    """Level k such that a unit Ornstein-Uhlenbeck path of ``theta`` correlation times stays
+    inside +-k with probability ``(1 - budget) ** hours``.
+
+    Uses Pickands' asymptotic law of the maximum of a Gauss-Markov process,
+    ``P(max |z| > k) ~ 2 (Psi(k) + theta k phi(k))`` (Psi the normal tail, phi its density),
+    which counts the path's start plus ``theta k^2`` effectively independent samples, k^2 per
+    correlation time. It is the continuous-time law, so for a process sampled at the filter's
+    epochs it errs on the safe side (checked in tests/diagnostics).
+    """
+    p = 1.0 - (1.0 - budget) ** max(hours, 1e-6)
+
+    def excess(k: float) -> float:
+        return 2.0 * (norm.sf(k) + theta * k * norm.pdf(k)) - p
+
+    return float(brentq(excess, 0.5, 40.0))
+
+
+def estimate_envelope(
+    t: ArrayLike,
+    est: ArrayLike,
+    P: ArrayLike,
+    *,
+    sigma: float,
+    tau_s: float,
+    budget: float = ENVELOPE_BUDGET,
+    inner: float = ENVELOPE_INNER,
+    floor: float = ENVELOPE_FLOOR,
+    skip_s: float = 60.0,
+) -> EnvelopeTest:
+    """Causal test of the forward filter's running estimate of a Gauss-Markov sensor error.
+
+    Under H0, with the filter's model right, the estimate ``est = E[b | data so far]`` of a
+    bias of prior variance ``sigma^2`` has variance ``v = sigma^2 - P`` (``P`` the posterior
+    variance), and since each estimate is a function of the data the next one conditions on,
+    ``cov(est(t + s), est(t)) = exp(-s / tau) v(t)``. So ``z = est / sqrt(v)`` is a unit
+    Gauss-Markov process: an Ornstein-Uhlenbeck path in the intrinsic time
+    ``theta = sum(-ln r_i)``, ``r_i = exp(-dt_i / tau) sqrt(v_{i-1} / v_i)``, which is about
+    ``duration / tau`` once ``P`` settles. Its flight maximum has a known law
+    (:func:`envelope_threshold`), which gives the alarm level ``k`` for ``budget`` per
+    flight-hour without Monte Carlo.
+
+    A fault the filter only slowly observes (a gyro bias step seen through attitude and then
+    velocity) drives the estimate away from zero for minutes while each correction stays
+    within noise, so the CUSUM of the corrections (:func:`correction_cusum`) may never alarm;
+    the estimate accumulates that evidence. ``|z| > k`` is an alarm; its change point is the
+    first epoch of the excursion that led to it, after ``sign(z) z`` last sat inside
+    ``inner``. The test re-arms once ``sign(z) z`` is back inside ``inner``.
+
+    Parameters
+    ----------
+    t, est, P : array_like
+        Epoch times [s], the running estimate after feedback and its posterior variance.
+    sigma, tau_s : float
+        The model's stationary standard deviation (with any turn-on part) and correlation
+        time of the state.
+    budget : float
+        False-alarm probability per flight-hour.
+    inner : float
+        Inner envelope that dates the change point and re-arms the test.
+    floor : float
+        ``v`` is floored at ``floor sigma^2`` (a state barely observed yet, or a prior inflated
+        past ``sigma^2``): that only shrinks ``|z|``.
+    skip_s : float
+        Initial convergence skipped, as for :func:`correction_cusum`.
+
+    Returns
+    -------
+    EnvelopeTest
+        The level k and the (change point, alarm) pairs.
+    """
+    t = np.asarray(t, dtype=float)
+    start = int(np.searchsorted(t, t[0] + skip_s)) if len(t) else 0
+    t = t[start:]
+    if len(t) < 2:
+        return EnvelopeTest(math.inf, [])
+    sig2 = sigma**2
+    v = np.maximum(sig2 - np.asarray(P, dtype=float)[start:], floor * sig2)
+    z = np.asarray(est, dtype=float)[start:] / np.sqrt(v)
+    z[~np.isfinite(z)] = 0.0
+    # r <= 1 exactly under the model (v_i >= v_{i-1} exp(-2 dt / tau)); clip rounding
+    r = np.exp(-np.diff(t) / tau_s) * np.sqrt(v[:-1] / v[1:])
+    theta = float(-np.sum(np.log(np.clip(r, 1e-300, 1.0))))
+    k = envelope_threshold(theta, (t[-1] - t[0]) / 3600.0, budget)
+    events: list[tuple[float, float]] = []
+    for sign in (1.0, -1.0):
+        sz = sign * z
+        out = np.flatnonzero(sz > k)
+        back = np.flatnonzero(sz <= inner)
+        pos = 0
+        while True:
+            nxt = out[np.searchsorted(out, pos) :]
+            if not nxt.size:
+                break
+            i = int(nxt[0])
+            before = back[np.searchsorted(back, pos) : np.searchsorted(back, i)]
+            j = int(before[-1]) + 1 if before.size else pos
+            events.append((float(t[j]), float(t[i])))
+            after = back[np.searchsorted(back, i) :]
+            if not after.size:
+                break
+            pos = int(after[0])
+    return EnvelopeTest(k, sorted(events, key=lambda e: e[1]))

@@ -73,6 +73,7 @@ def run(ctx: Context) -> Section:
                 rows.append((kind, typ, f"{m:g} {unit}", len(cell), f"{100 * loc:.0f} %",
                              f"{100 * det:.0f} %",
                              f"{causal}/{len(d)}" if d else "–",
+                             float(min(d)) if d else None,
                              float(np.median(d)) if d else None, float(max(d)) if d else None,
                              float(np.median(e)) if e else None,
                              float(max(e, key=abs)) if e else None,
@@ -91,15 +92,18 @@ def run(ctx: Context) -> Section:
         f"{1 if ctx.quick else 3} seeds. *Localized*: the faulty axis is `failed` and no other "
         "IMU axis is; *detected*: the faulty axis is not serviceable; delay = first violation "
         "− fault start (flights where the faulty axis is `failed`), the first violation being "
-        "the earliest causal alarm attributed to the axis, or its backward F_S crossing when "
-        "there is none (*causally dated*: flights with a causal alarm, of those with a delay); "
+        "the earliest causal alarm attributed to the axis (its correction CUSUM, its running "
+        "estimate leaving the prior envelope, or a forward channel), or its backward F_S "
+        "crossing when there is none (*causally dated*: flights with a causal alarm, of those "
+        "with a delay; a negative delay is a date before the fault); "
         "onset error = onset estimate − fault start (the change point behind "
         "that alarm; it may precede the first violation; largest = the one of largest "
         "magnitude, with its sign). Ramp magnitudes are in model sigma per second "
         "(after 800 s: 4, 16, 80 sigma).",
         "",
         table(["kind", "sensors", "size", "flights", "localized", "detected",
-               "causally dated", "median delay [s]", "max delay [s]", "median onset error [s]",
+               "causally dated", "min delay [s]", "median delay [s]", "max delay [s]",
+               "median onset error [s]",
                "largest onset error [s]", "localized per axis",
                "other axes failed"], rows),
     ]  # fmt: skip
