@@ -285,25 +285,29 @@ def smoother_gain_apply(P, U_prior, d_prior, Phi, W, Y):
     """W <- A_i W with the RTS smoother gain A_i = P_{i|i} Phi_i' P_{i+1|i}^{-1}, in place.
 
     P = P_{i|i} (n, n), U_prior/d_prior the U-D factors of P_{i+1|i}, Phi = Phi_i (i -> i+1),
-    W (n, c), Y (n, c) workspace. O(n^2 c): the gain is never formed. Chained backward from
+    W (n, c) C-contiguous, Y (n, c) workspace. The gain is never formed: U^{-1} (unit upper
+    triangular, O(n^3 / 6)) and then four BLAS products on all c columns. Chained backward from
     W = P_{j|E} this gives the smoothing errors' lag covariance
     Cov(e_{i|E}, e_{j|E}) = A_i A_{i+1} ... A_{j-1} P_{j|E} (de Jong & MacKinnon 1988).
+    A zero pivot d_k = 0 is treated as a pseudo-inverse.
     """
     n = P.shape[0]
-    c_n = W.shape[1]
-    ud_solve_into(U_prior, d_prior, W)
-    for a in range(n):  # Y = Phi' W
-        for b in range(c_n):
-            s = 0.0
-            for c in range(n):
-                s += Phi[c, a] * W[c, b]
-            Y[a, b] = s
-    for a in range(n):  # W = P Y
-        for b in range(c_n):
-            s = 0.0
-            for c in range(n):
-                s += P[a, c] * Y[c, b]
-            W[a, b] = s
+    Ui = np.zeros((n, n))
+    for c in range(n - 1, -1, -1):
+        Ui[c, c] = 1.0
+        for r in range(c - 1, -1, -1):
+            acc = 0.0
+            for k in range(r + 1, c + 1):
+                acc += U_prior[r, k] * Ui[k, c]
+            Ui[r, c] = -acc
+    Z = np.dot(Ui, W)
+    for r in range(n):
+        inv = 1.0 / d_prior[r] if d_prior[r] > 0.0 else 0.0
+        for c in range(Z.shape[1]):
+            Z[r, c] *= inv
+    Y[:, :] = np.dot(Ui.T, Z)  # P-^{-1} W
+    Z = np.dot(Phi.T, Y)
+    W[:, :] = np.dot(P, Z)
 
 
 @numba.njit(cache=True)
@@ -312,10 +316,10 @@ def lag_chains_step(i, P, LP, U_next, d_next, Phi_next, states, step, stride, ch
 
     Keeps chains Cov(e_{i|E}, e_{j_q|E})[:, states] for start epochs j_q = q * stride in the
     column blocks of chW (n, A S): slot a holds columns a S .. a S + S - 1 and start
-    q = ch_q[a] (-1 when free). All chains advance together by the RTS gain,
-    W <- P Phi' P-^{-1} W (as :func:`smoother_gain_apply`, here as BLAS products on all
-    columns at once), and ``out[q, l, s] = Cov(e_{j_q - l step|E}, e_{j_q|E})`` of state
-    ``states[s]`` is written for l = 0..out.shape[1]-1; a slot is freed after its last lag.
+    q = ch_q[a] (-1 when free). All chains advance together by the RTS gain
+    (:func:`smoother_gain_apply` on all columns at once), and
+    ``out[q, l, s] = Cov(e_{j_q - l step|E}, e_{j_q|E})`` of state ``states[s]`` is written
+    for l = 0..out.shape[1]-1; a slot is freed after its last lag.
 
     Call at every epoch i = E-1 .. 0 in turn with P = P_{i|i}, LP = Lambda_i P (so
     P_{i|E} = P - P LP), and the prior factors U_next/d_next of P_{i+1|i} and the transition
@@ -331,22 +335,7 @@ def lag_chains_step(i, P, LP, U_next, d_next, Phi_next, states, step, stride, ch
         if ch_q[a] >= 0:
             active = True
     if active:
-        Ui = np.zeros((n, n))  # U^{-1}, unit upper triangular
-        for c in range(n - 1, -1, -1):
-            Ui[c, c] = 1.0
-            for r in range(c - 1, -1, -1):
-                acc = 0.0
-                for k in range(r + 1, c + 1):
-                    acc += U_next[r, k] * Ui[k, c]
-                Ui[r, c] = -acc
-        Z = np.dot(Ui, chW)
-        for r in range(n):
-            inv = 1.0 / d_next[r] if d_next[r] > 0.0 else 0.0
-            for c in range(Z.shape[1]):
-                Z[r, c] *= inv
-        Y[:, :] = np.dot(Ui.T, Z)  # P-^{-1} W
-        Z = np.dot(Phi_next.T, Y)
-        chW[:, :] = np.dot(P, Z)
+        smoother_gain_apply(P, U_next, d_next, Phi_next, chW, Y)  # every chain at once
         for a in range(A):
             q = ch_q[a]
             if q < 0:
