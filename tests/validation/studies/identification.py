@@ -26,9 +26,9 @@ def _counts(quick: bool) -> tuple[int, int, int, float]:
 
 
 def plan(quick: bool) -> dict:
-    n, _, n_re, T = _counts(quick)
+    n, n_pool, n_re, T = _counts(quick)
     cases = 1 if quick else len(SIGMAS)
-    k = cases * (n + 2 * n_re)
+    k = cases * (n + 2 * n_re + 3 * n_pool)  # + the likelihood runs (8 filters per flight)
     return {"flights": k, "flight_s": T, "cpu_s": k * T / 3600 * 4.5 + (0 if quick else 60)}
 
 
@@ -115,6 +115,56 @@ def _beta_stats(js: dict, sm) -> dict:
         "beta_s_gx": float(np.nanmean(sm.beta_s[:, 12])),
         "F_S_gx": js["sensors"]["gyro_x"]["F_S_max"],
     }
+
+
+LIK_TAUS = (200.0, 300.0, 500.0, 700.0, 1000.0, 1500.0, 2000.0, 4000.0)
+
+
+def _loglik(seed: int, T: float, sigma: float | None) -> list[float]:
+    """Innovation log-likelihood of one flight for each gyro-x tau in ``LIK_TAUS``.
+
+    What the data say about tau, independently of the ACF route: the forward filter's
+    Gaussian log-likelihood -1/2 sum(ln alpha + nu^2 / alpha) over every channel update, with
+    the prior model except gyro x's tau (prior inflation off, so every run is the same
+    model-based filter).
+    """
+    from navhealth.estimation import FilterOptions, run_forward
+    from navhealth.sensor_model import parse_model
+    from navhealth.simulation import simulate_flight
+
+    tm, pm = (parse_model(m) for m in models(sigma))
+    log = simulate_flight(duration_s=T, seed=seed, true_model=tm)
+    out = []
+    for tau in LIK_TAUS:
+        pm.gyro.x.tau_s = tau
+        rec = run_forward(log, pm, FilterOptions(adaptive=False))
+        a, b = rec.alpha.astype(float), rec.beta.astype(float)
+        ok = np.isfinite(a) & np.isfinite(b) & (rec.used > 0)
+        out.append(-0.5 * float(np.sum(np.log(a[ok]) + b[ok])))
+    return out
+
+
+def _profile(total: np.ndarray) -> tuple[float, tuple[float | None, float | None]]:
+    """Maximum-likelihood tau (parabola in ln tau through the best grid point and its
+    neighbours) and the 95 % profile interval (drop of 1.92, linear in ln tau on the grid)."""
+    u = np.log(np.asarray(LIK_TAUS))
+    j = int(np.argmax(total))
+    if 0 < j < len(u) - 1:
+        c = np.polyfit(u[j - 1 : j + 2], total[j - 1 : j + 2], 2)
+        u_hat = -c[1] / (2 * c[0]) if c[0] < 0 else u[j]
+    else:
+        u_hat = u[j]
+    drop = total - total.max() + 1.92  # > 0 inside the interval
+    ends: list[float | None] = []
+    for side in (range(j, 0, -1), range(j, len(u) - 1)):
+        end = None
+        for i in side:
+            k = i - 1 if side.step == -1 else i + 1
+            if drop[k] <= 0:
+                end = float(np.exp(u[i] + (u[k] - u[i]) * drop[i] / (drop[i] - drop[k])))
+                break
+        ends.append(end)
+    return float(np.exp(u_hat)), (ends[0], ends[1])
 
 
 def _rerun(seed: int, T: float, sigma: float | None, model: dict) -> dict:
@@ -297,6 +347,27 @@ def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[li
             f"{s}: {'adopted' if e['adopted'] else 'kept'} (tau {tuned.axis(s).tau_s:.0f} s)"
             for s, e in dec.items()
         ),
+        "",
+    ]
+    # what the data hold about gyro x's tau: the innovation likelihood over the pooled flights
+    lik = np.array(ctx.map(_loglik, [(seed0 + i, T, sigma) for i in range(n_pool)],
+                           f"likelihood {label}"))  # fmt: skip
+    total = lik.sum(axis=0)
+    tau_ml, (lo, hi) = _profile(total)
+    lines += [
+        f"What the data hold about gyro x's tau, independently of the ACF route: the forward "
+        f"filter's innovation log-likelihood summed over the same {n_pool} flights, with the "
+        "prior model except gyro x's tau (prior inflation off). Drop from the maximum per "
+        "tau:",
+        "",
+        table(
+            ["tau [s]", *[f"{v:.0f}" for v in LIK_TAUS]],
+            [("log-likelihood - max", *[f"{v:.2f}" for v in total - total.max()])],
+        ),
+        "",
+        f"Profile maximum {tau_ml:.0f} s, 95 % profile interval "
+        f"[{'–' if lo is None else f'{lo:.0f}'}, {'–' if hi is None else f'{hi:.0f}'}] s "
+        "(drop of 1.92; '–' where the grid ends first).",
         "",
     ]
     # re-run with the tuned model vs the prior model, same seeds
