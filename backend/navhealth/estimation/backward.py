@@ -123,8 +123,9 @@ class SmoothedFlight:
         return self.record.est - self.d[:, 9:]
 
 
-#: chains kept alive at once by the lag-covariance sampling (its cost is about this many
-#: extra n^2 x S products per epoch: about 0.1 s per flight-hour at 15 states)
+#: chains kept alive at once by the lag-covariance sampling; they advance together, one RTS
+#: gain product per epoch on all their columns (measured at 15 states: 0.12 s per flight-hour
+#: for the products alone, 0.2-0.4 s of smoothing in make bench's cycle)
 LAG_CHAINS = 4
 #: lag samples over the covered span (intermediate lags are interpolated)
 LAG_SAMPLES = 400

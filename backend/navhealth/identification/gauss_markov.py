@@ -574,12 +574,14 @@ def identify(
     :func:`fit_gauss_markov`): the smoothed estimate of a weakly observable state misses the
     smoothing error, which is correlated over about the prior's tau, not only at lag 0; the
     plain fit with ``sigma^2 = R_0 + mean P_kk|E`` alone reads the missing variance as a fast
-    decay (tau far too short). ``skip_lags_s > 0`` selects the tail fit instead (lags below
-    it left out, free amplitude); it measured worse on gyros (docs/validation.md).
+    decay (tau far too short). ``skip_lags_s > 0`` selects the tail fit (lags below it left
+    out, free amplitude, every lag up to the cap); on the uncorrected ACF it measured worse
+    on gyros, on the exactly corrected one below it is what the cycle uses
+    (docs/validation.md).
 
     Better, pass ``smoothing_acf``: the smoothing error's lag covariance R_e(m) at lags
     m = 0, 1, ... of the original (undecimated) grid, as the smoother computes it
-    (:meth:`navhealth.estimation.ErrorLagCovariance.mean` with the same mask). It is
+    (:meth:`navhealth.estimation.ErrorLagCovariance.acf` with the same mask). It is
     decimated with the record and scaled so that R_e(0) equals the mean ``smoothing_var``;
     lags it does not reach continue its last value with the prior's decay. It replaces the
     ``smoothing_error_tau_s`` model.

@@ -95,9 +95,9 @@ def _lag_check(err: np.ndarray, sm, s: int, dt: float) -> dict:
     el = sm.error_lags
     j = np.arange(el.cov.shape[0]) * el.stride
     out = {}
+    pred = el.acf(s)  # dense over lags 0..L
     for lag_s in LAG_CHECK_S:
         m = int(round(lag_s / dt))
-        pred = el.acf(s)  # dense over lags 0..L
         if m >= pred.size:
             continue
         ok = j - m >= 0
