@@ -7,6 +7,11 @@ does per IMU serial. The 30-flight version is in make validate (docs/validation.
 Bounds are sized to the record: sqrt(2 tau / T) = 0.37 for tau = 1000 s over T = 4 h, and
 this estimator's spread measured 1.4x that (reported rel. sd(alpha) 0.19 over 30 h, against
 sqrt(2 tau/T) = 0.136), so 2.58 of its sd (99 %) is |alpha_hat / alpha - 1| <= 1.34.
+
+The same flights pooled by the innovation likelihood over gyro x's tau (``navhealth identify``'s
+default) must find tau within 2.58 of its reported sd (99 %; the reported sd is checked against
+Monte Carlo in tests/identification/test_likelihood.py) and adopt it: the prior is
+ln(1000/300) = 1.2 in ln tau away, about 9 sd at 0.5 deg/h over 4 h (30-h pool: 0.05 sd).
 """
 
 from __future__ import annotations
@@ -16,7 +21,14 @@ import math
 import pytest
 
 from navhealth.cycle import analyze_flight
-from navhealth.identification import AcfEstimate, accept, pool
+from navhealth.identification import (
+    AcfEstimate,
+    accept,
+    identify_from_likelihood,
+    pool,
+    pool_likelihoods,
+)
+from navhealth.identification.refilter import flight_tau_likelihoods
 from navhealth.sensor_model import SENSORS, preset
 from navhealth.simulation import simulate_flight
 
@@ -26,18 +38,37 @@ SPREAD = 1.4  # measured sd of this estimator over sqrt(2 tau / T) (make validat
 
 
 @pytest.fixture(scope="module")
-def pooled():
+def flights():
     true, prior = preset("mid-grade"), preset("mid-grade")
     true.gyro.x.tau_s = TAU_TRUE
     true.gyro.x.bias_sigma = prior.gyro.x.bias_sigma = SIGMA
+    logs = [simulate_flight(duration_s=T_S, seed=31_000 + i, true_model=true)
+            for i in range(N_FLIGHTS)]  # fmt: skip
+    return logs, prior
+
+
+@pytest.fixture(scope="module")
+def pooled(flights):
+    logs, prior = flights
     acfs: dict[str, list[AcfEstimate]] = {s: [] for s in SENSORS}
-    for i in range(N_FLIGHTS):
-        log = simulate_flight(duration_s=T_S, seed=31_000 + i, true_model=true)
+    for log in logs:
         doc = analyze_flight(log, prior).to_json()
         for s in SENSORS:
             if doc["sensors"][s].get("acf"):
                 acfs[s].append(AcfEstimate.from_json(doc["sensors"][s]["acf"]))
     return {s: pool(a, tau_prior_s=TAU_PRIOR, seed=1) for s, a in acfs.items() if a}
+
+
+def test_pooled_likelihood_finds_gyro_x_tau_and_adopts_it(flights):
+    logs, prior = flights
+    curves = [flight_tau_likelihoods(log, prior, ["gyro_x"])["gyro_x"] for log in logs]
+    g = identify_from_likelihood(pool_likelihoods(curves), sigma=SIGMA)
+    assert g.identified and g.n_records == N_FLIGHTS, g.reason
+    sd_u = g.alpha_sd * g.tau_s
+    assert abs(math.log(g.tau_s / TAU_TRUE)) <= 2.58 * sd_u, (g.tau_s, sd_u)
+    assert sd_u < 0.3, sd_u  # the 4-h pool is informative at 0.5 deg/h
+    adopted, why = accept(g, tau_prior_s=TAU_PRIOR)
+    assert adopted, why
 
 
 def test_pooled_gyro_x_tau_within_the_record_bound(pooled):

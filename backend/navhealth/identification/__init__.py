@@ -5,6 +5,9 @@ Public API
 sample_acf, AcfEstimate, observable_mask : per-record unbiased ACF (storable for pooling).
 fit_gauss_markov, identify, Identification : LS fit of sigma^2 exp(-alpha t), 95 % interval.
 pool : the same over several flights of one sensor.
+TauLikelihood, tau_grid, flight_curve, pool_likelihoods, identify_from_likelihood,
+identify_pooled : pooled
+    identification by the innovation likelihood over tau (flights re-filtered on a tau grid).
 accept, tune_model, iterate_tuning : acceptance rule and the tuned sensor model.
 simulate_gauss_markov, validate_identification : exact AR(1) records; Monte-Carlo figures.
 """
@@ -18,21 +21,35 @@ from navhealth.identification.gauss_markov import (
     simulate_gauss_markov,
     validate_identification,
 )
+from navhealth.identification.likelihood import (
+    TauLikelihood,
+    flight_curve,
+    identify_from_likelihood,
+    identify_pooled,
+    pool_likelihoods,
+    tau_grid,
+)
 from navhealth.identification.pooling import pool
 from navhealth.identification.tuning import accept, iterate_tuning, tune_model
 
 __all__ = [
     "AcfEstimate",
     "Identification",
+    "TauLikelihood",
     "accept",
     "decimation_factor",
     "fit_gauss_markov",
+    "flight_curve",
     "identify",
+    "identify_from_likelihood",
+    "identify_pooled",
     "iterate_tuning",
     "observable_mask",
     "pool",
+    "pool_likelihoods",
     "sample_acf",
     "simulate_gauss_markov",
+    "tau_grid",
     "tune_model",
     "validate_identification",
 ]

@@ -71,6 +71,9 @@ class Identification:
         Why it is None or poor.
     method : str
         Estimator and interval, e.g. "ls-acf+bootstrap-belt".
+    likelihood : dict or None
+        The (pooled) log-likelihood curve over tau behind a likelihood identification
+        (``TauLikelihood.to_json``); None for the ACF route.
     """
 
     tau_s: float | None
@@ -85,6 +88,7 @@ class Identification:
     reason: str | None
     method: str
     bootstrap: dict[str, Any] | None = field(default=None, compare=False)
+    likelihood: dict[str, Any] | None = field(default=None, compare=False)
 
     @property
     def identified(self) -> bool:
@@ -105,6 +109,7 @@ class Identification:
             "quality": self.quality,
             "method": self.method,
             "n_records": self.n_records,
+            **({} if self.likelihood is None else {"likelihood": self.likelihood}),
         }
 
 

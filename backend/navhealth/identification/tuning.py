@@ -117,6 +117,8 @@ def tune_model(
             "prior_sigma": prior_sigma,
             "flights": list(flights),
         }
+        if ident.likelihood is not None:
+            entry["likelihood"] = ident.likelihood
         if adopted:
             axis.tau_s = float(ident.tau_s)  # type: ignore[arg-type]
             if adopt_sigma and ident.sigma is not None and ident.sigma > 0:

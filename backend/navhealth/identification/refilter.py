@@ -1,0 +1,98 @@
+"""A flight's innovation log-likelihood over each sensor's tau, by re-filtering it.
+
+The evaluation behind :mod:`navhealth.identification.likelihood`: the flight is filtered once
+with the model and once more per sensor and grid value with that sensor's tau changed, the
+rest of the model held. Prior inflation is off, so every run is the same model-based filter
+and the curves compare like with like; the robust weighting stays as in the analysis (the
+likelihood uses the nominal innovation variances, as the isolation's does).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+
+from navhealth.diagnostics.isolation import innovation_loglik
+from navhealth.estimation import FilterOptions, run_forward
+from navhealth.flightlog.log import FlightLog
+from navhealth.identification.likelihood import (
+    GRID_FACTORS,
+    TauLikelihood,
+    flight_curve,
+    tau_grid,
+)
+from navhealth.sensor_model import SENSORS, SensorModel
+
+
+def flight_tau_likelihoods(
+    log: FlightLog,
+    model: SensorModel,
+    sensors: Sequence[str] = SENSORS,
+    *,
+    options: FilterOptions | None = None,
+    factors: Sequence[float] = GRID_FACTORS,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, TauLikelihood]:
+    """Log-likelihood curve over tau of each sensor in ``sensors`` for one flight.
+
+    Parameters
+    ----------
+    log : FlightLog
+        The flight (healthy: a failed unit makes the model wrong for every run).
+    model : SensorModel
+        The prior; each grid is ``factors`` times its tau.
+    sensors : sequence of str
+        Names ``accel_x`` ... ``gyro_z``.
+    options : FilterOptions, optional
+        The analysis' filter settings; prior inflation and covariance keeping are turned off.
+    factors : sequence of float
+        Grid in factors of the prior tau (must include 1).
+    progress : callable, optional
+        ``progress(done, total)`` after each filter run.
+
+    Returns
+    -------
+    dict
+        Sensor name -> :class:`TauLikelihood` (relative to the prior's log-likelihood).
+
+    Raises
+    ------
+    ValueError
+        When a run diverges; the message names the sensor and tau.
+    """
+    unknown = [s for s in sensors if s not in SENSORS]
+    if unknown:
+        raise ValueError(f"unknown sensor names {unknown}; expected {SENSORS}")
+    opts = replace(options or FilterOptions(), adaptive=False, keep_covariance=False)
+    grids = {s: tau_grid(model.axis(s).tau_s, factors) for s in sensors}
+    total = 1 + sum(int(sum(not math.isclose(t, model.axis(s).tau_s) for t in g))
+                    for s, g in grids.items())  # fmt: skip
+    done = 0
+
+    def run(m: SensorModel, what: str) -> float:
+        nonlocal done
+        try:
+            ll = innovation_loglik(run_forward(log, m, opts))
+        except ValueError as exc:
+            fid = log.manifest.flight_id
+            raise ValueError(f"{fid}: the filter with {what} failed: {exc}") from None
+        done += 1
+        if progress is not None:
+            progress(done, total)
+        return ll
+
+    base = run(model, "the prior model")
+    out: dict[str, TauLikelihood] = {}
+    for s, taus in grids.items():
+        prior = model.axis(s).tau_s
+        lls = []
+        for tau in taus:
+            if math.isclose(tau, prior):
+                lls.append(base)
+                continue
+            m = model.model_copy(deep=True)
+            m.axis(s).tau_s = float(tau)
+            lls.append(run(m, f"{s} tau = {tau:.4g} s"))
+        out[s] = flight_curve(taus, lls, tau_prior_s=prior, T_s=log.duration_s)
+    return out

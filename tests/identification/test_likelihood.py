@@ -1,0 +1,148 @@
+"""Pooled identification by the likelihood over tau: closed forms, edges, and Wilks coverage.
+
+The Monte-Carlo check uses the exact Gaussian likelihood of a Gauss-Markov process seen in
+white noise (a dense Toeplitz covariance, scipy's multivariate normal): no filter is involved,
+so it tests the grid, the spline, the pooling and the interval rule on their own.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import cho_factor, cho_solve, toeplitz
+
+from navhealth.identification import (
+    TauLikelihood,
+    accept,
+    flight_curve,
+    identify_from_likelihood,
+    identify_pooled,
+    pool_likelihoods,
+    tau_grid,
+)
+from navhealth.identification.likelihood import DROP_95
+
+
+def _quadratic_curve(tau0: float, sd_u: float, prior: float, T: float = 3600.0):
+    taus = tau_grid(prior)
+    ll = -0.5 * ((np.log(taus) - math.log(tau0)) / sd_u) ** 2
+    return flight_curve(taus, ll + 1234.5, tau_prior_s=prior, T_s=T)
+
+
+def test_quadratic_in_ln_tau_gives_its_maximum_and_wilks_interval():
+    # a cubic spline reproduces a quadratic exactly: the only error is the dense search grid
+    tau0, sd_u = 830.0, 0.21
+    curve = _quadratic_curve(tau0, sd_u, prior=300.0, T=36000.0)
+    idn = identify_from_likelihood(curve, sigma=1e-5)
+    z = math.sqrt(2 * DROP_95)  # 1.95996...
+    assert z == pytest.approx(1.959964, abs=1e-6)
+    assert idn.tau_s == pytest.approx(tau0, rel=1e-3)
+    lo, hi = idn.tau_ci_s
+    assert lo == pytest.approx(tau0 * math.exp(-z * sd_u), rel=1e-4)
+    assert hi == pytest.approx(tau0 * math.exp(z * sd_u), rel=1e-4)
+    assert idn.alpha_sd == pytest.approx(sd_u / tau0, rel=1e-2)  # delta method
+    assert idn.sigma == 1e-5 and idn.quality == "good" and idn.method.startswith("innovation")
+    assert idn.likelihood["taus_s"][2] == 300.0
+    ok, why = accept(idn, tau_prior_s=300.0)
+    assert ok, why  # 300 s is ln(830/300)/0.21 = 4.8 sd away
+
+
+def test_prior_inside_the_interval_is_kept():
+    idn = identify_from_likelihood(_quadratic_curve(350.0, 0.2, prior=300.0))
+    ok, why = accept(idn, tau_prior_s=300.0)
+    assert not ok and "consistent with the prior" in why
+
+
+def test_edges_flat_and_rising_curves():
+    prior = 100.0
+    taus = tau_grid(prior)
+    flat = flight_curve(taus, np.zeros(taus.size), tau_prior_s=prior, T_s=600.0)
+    idn = identify_from_likelihood(flat)
+    assert not idn.identified and "flat" in idn.reason
+    rising = flight_curve(taus, 3.0 * np.log(taus), tau_prior_s=prior, T_s=600.0)
+    up = identify_from_likelihood(rising)
+    assert up.identified and up.tau_ci_s[1] is None and up.quality == "poor"
+    assert up.tau_s == pytest.approx(taus[-1]) and "longest tau" in up.reason
+    assert not accept(up, tau_prior_s=prior)[0] or up.tau_ci_s[0] > prior
+    falling = flight_curve(taus, -3.0 * np.log(taus), tau_prior_s=prior, T_s=600.0)
+    down = identify_from_likelihood(falling)
+    assert not down.identified and "shortest tau" in down.reason
+
+
+def test_pooling_adds_curves_and_refuses_other_grids():
+    a, b = _quadratic_curve(500.0, 0.5, 300.0, T=3600.0), _quadratic_curve(700.0, 0.5, 300.0)
+    p = pool_likelihoods([a, b])
+    assert p.n_records == 2 and p.T_s == 7200.0
+    np.testing.assert_allclose(p.loglik, a.loglik + b.loglik)
+    assert p.loglik[2] == 0.0  # relative to the prior
+    # two equal-width quadratics pool to the one centred on their geometric mean
+    assert identify_from_likelihood(p).tau_s == pytest.approx(math.sqrt(500 * 700), rel=2e-3)
+    other = _quadratic_curve(500.0, 0.5, 400.0)
+    with pytest.raises(ValueError, match="another tau grid"):
+        pool_likelihoods([a, other])
+    ids = identify_pooled({"gyro_x": [a, b], "gyro_y": []}, {"gyro_x": 2e-6})
+    assert set(ids) == {"gyro_x"} and ids["gyro_x"].n_records == 2
+
+
+def test_json_round_trip_and_malformed_input():
+    c = _quadratic_curve(500.0, 0.4, 300.0)
+    back = TauLikelihood.from_json(c.to_json())
+    np.testing.assert_array_equal(back.loglik, c.loglik)
+    assert back.tau_prior_s == 300.0 and back.n_records == 1
+    with pytest.raises(ValueError, match="schema"):
+        TauLikelihood.from_json({**c.to_json(), "schema": "x/2"})
+    with pytest.raises(ValueError, match="missing or malformed"):
+        TauLikelihood.from_json({"taus_s": [1, 2, 3]})
+    bad = c.to_json()
+    bad["loglik"][3] = float("nan")
+    with pytest.raises(ValueError, match="non-finite log-likelihood at tau"):
+        TauLikelihood.from_json(bad)
+    with pytest.raises(ValueError, match="increasing"):
+        TauLikelihood(300.0, np.array([3.0, 2.0, 1.0]), np.zeros(3), 1.0)
+    with pytest.raises(ValueError, match="including 1"):
+        tau_grid(300.0, (0.5, 2.0, 4.0))
+    with pytest.raises(ValueError, match="prior"):
+        flight_curve([1.0, 2.0, 4.0], [0.0, 0.0, 0.0], tau_prior_s=3.0, T_s=1.0)
+
+
+def _exact_loglik(n: int, tau: float, sigma: float, r: float):
+    """Exact Gaussian log-likelihood of y_k = b_k + v_k (b Gauss-Markov, v white) as a
+    function of y: the dense Toeplitz covariance, Cholesky-factored once per tau."""
+    cov = toeplitz(sigma**2 * np.exp(-np.arange(n) / tau)) + r * np.eye(n)
+    c = cho_factor(cov, lower=True)
+    const = -0.5 * (n * math.log(2 * math.pi) + 2 * np.sum(np.log(np.diag(c[0]))))
+    return lambda y: float(const - 0.5 * y @ cho_solve(c, y))
+
+
+def test_wilks_interval_covers_the_truth_at_its_nominal_rate():
+    """Monte Carlo: pools of 3 records of a GM process (true tau 20 samples, prior 12) seen
+    in white noise; the 95 % interval from the gridded, pooled exact likelihood must cover
+    the truth at 95 %: 200 pools give 0.95 +- 0.015, and [0.91, 0.99] holds for a correct
+    interval with probability > 99 % (binomial)."""
+    rng = np.random.default_rng(20261213)
+    tau, sigma, r, n, prior = 20.0, 1.0, 0.5, 300, 12.0
+    phi = math.exp(-1.0 / tau)
+    taus = tau_grid(prior)
+    logliks = [_exact_loglik(n, t, sigma, r) for t in taus]
+    covered, ests, sds = 0, [], []
+    for _ in range(200):
+        curves = []
+        for _ in range(3):
+            b = np.empty(n)
+            b[0] = sigma * rng.standard_normal()
+            w = sigma * math.sqrt(1 - phi**2) * rng.standard_normal(n)
+            for k in range(1, n):
+                b[k] = phi * b[k - 1] + w[k]
+            y = b + math.sqrt(r) * rng.standard_normal(n)
+            ll = [f(y) for f in logliks]
+            curves.append(flight_curve(taus, ll, tau_prior_s=prior, T_s=float(n)))
+        idn = identify_from_likelihood(pool_likelihoods(curves))
+        assert idn.identified
+        lo, hi = idn.tau_ci_s
+        covered += lo <= tau and (hi is None or tau <= hi)
+        ests.append(math.log(idn.tau_s / tau))
+        sds.append(idn.alpha_sd * idn.tau_s)  # reported sd of ln tau
+    assert 0.91 <= covered / 200 <= 0.99, covered
+    # the reported sd is the spread of the estimates (curvature vs Monte Carlo, within 25 %)
+    assert abs(np.median(ests)) < 0.1
+    assert np.median(sds) == pytest.approx(np.std(ests), rel=0.25), (np.median(sds), np.std(ests))
