@@ -209,51 +209,142 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _likelihood_job(
+    path: str, model: dict, progress: bool = False
+) -> tuple[str, float, list[str], dict[str, dict]]:
+    """One flight of ``identify --method likelihood``: its decisions, then (when no unit
+    failed) its log-likelihood curve over each sensor's tau. Runs in a worker process."""
+    from navhealth.cycle import analyze_flight
+    from navhealth.identification.refilter import flight_tau_likelihoods
+    from navhealth.sensor_model import parse_model
+
+    log, prior = _read_log(path), parse_model(model)
+    fid = log.manifest.flight_id
+    bar = _ProgressBar(f"{fid}") if progress else None
+    rep = analyze_flight(log, prior, progress=lambda st, f: bar(st, 0.1 * f) if bar else None)
+    failed = rep.summary()["failed"]
+    if failed:
+        if bar:
+            bar("excluded", 1.0)
+        return fid, log.duration_s, failed, {}
+
+    def step(done: int, total: int) -> None:
+        if bar:
+            bar(f"tau run {done}/{total}", 0.1 + 0.9 * done / total)
+
+    curves = flight_tau_likelihoods(log, prior, options=rep.options.filter, progress=step)
+    return fid, log.duration_s, [], {s: c.to_json() for s, c in curves.items()}
+
+
+def _identify_by_likelihood(args: argparse.Namespace, prior, versions: dict):  # noqa: ANN001, ANN202
+    """Pool the flights' likelihood curves per sensor and tune the prior once."""
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    from navhealth.identification import Identification, TauLikelihood, identify_pooled, tune_model
+    from navhealth.identification.likelihood import METHOD
+    from navhealth.sensor_model import SENSORS
+
+    t0 = time.perf_counter()
+    jobs = max(1, min(args.jobs, len(args.logs)))
+    _progress(
+        f"identify: {len(args.logs)} flight(s), each analysed and then re-filtered "
+        f"{1 + 5 * len(SENSORS)} times (tau grid per sensor), {jobs} process(es)"
+    )
+    spec = prior.to_dict()
+    try:
+        if jobs == 1:
+            results = [_likelihood_job(p, spec, progress=True) for p in args.logs]
+        else:
+            with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as ex:
+                futs = [ex.submit(_likelihood_job, p, spec) for p in args.logs]
+                results = []
+                for n, fut in enumerate(futs, start=1):
+                    results.append(fut.result())
+                    fid, _, failed, _ = results[-1]
+                    note = f"excluded: {', '.join(failed)} failed" if failed else "done"
+                    _progress(f"flight {n}/{len(futs)} {fid}: {note} "
+                              f"({time.perf_counter() - t0:.0f} s)")  # fmt: skip
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    used = [(fid, c) for fid, _, failed, c in results if not failed]
+    for fid, _, failed, _ in results:
+        if failed:
+            print(f"  {fid}: left out of the pool ({', '.join(failed)} failed on it)")
+    if used:
+        ids = identify_pooled(
+            {s: [TauLikelihood.from_json(c[s]) for _, c in used] for s in SENSORS},
+            {s: prior.axis(s).bias_sigma for s in SENSORS},
+        )
+    else:  # still a complete model, with the reason in its identified block
+        why = "every flight has a failed unit: no healthy flight to identify on"
+        none = Identification(None, None, None, None, None, 0.0, 0, 0, "none", why, METHOD)
+        ids = dict.fromkeys(SENSORS, none)
+    # sigma is held in the likelihood: only tau is adopted
+    tuned, _ = tune_model(
+        prior, ids, flights=[f for f, _ in used], versions=versions, k_sd=args.k_sd,
+        adopt_sigma=False,
+    )  # fmt: skip
+    prov = dict(tuned.provenance or {})
+    prov.update(method="likelihood", excluded=[f for f, _, fl, _ in results if fl])
+    data = tuned.to_dict()
+    data["provenance"] = prov
+    return type(tuned).model_validate(data), f"likelihood over {len(used)} flight(s)"
+
+
 def cmd_identify(args: argparse.Namespace) -> int:
     from navhealth import ALGORITHM_VERSION, __version__
     from navhealth.cycle import analyze_flight
     from navhealth.identification import AcfEstimate, iterate_tuning, pool
     from navhealth.sensor_model import SENSORS
 
-    logs = [_read_log(p) for p in args.logs]
-    units = {lg.manifest.imu_serial or f"tail {lg.manifest.tail}" for lg in logs}
+    units = {}
+    for p in args.logs:  # read each once for its unit; the flights are processed later
+        m = _read_log(p).manifest
+        units.setdefault(m.imu_serial or f"tail {m.tail}", p)
     if len(units) > 1:
         raise CliError(
             "the logs come from different IMU units (" + ", ".join(sorted(units)) + "); "
             "identify pools one unit at a time"
         )
+    if not args.k_sd > 0:
+        raise CliError(f"--k-sd must be positive, got {args.k_sd}")
     prior = _load_model(args.model)
-    flights = [lg.manifest.flight_id for lg in logs]
+    versions = {"navhealth": __version__, "algorithm": ALGORITHM_VERSION}
+    if args.method == "likelihood":
+        tuned, how = _identify_by_likelihood(args, prior, versions)
+    else:
+        logs = [_read_log(p) for p in args.logs]
+        flights = [lg.manifest.flight_id for lg in logs]
 
-    def run(model):  # noqa: ANN001, ANN202
-        acfs: dict[str, list] = {s: [] for s in SENSORS}
-        for n, lg in enumerate(logs):
-            rep = analyze_flight(lg, model, progress=_ProgressBar(f"flight {n + 1}/{len(logs)}"))
+        def run(model):  # noqa: ANN001, ANN202
+            acfs: dict[str, list] = {s: [] for s in SENSORS}
+            for n, lg in enumerate(logs):
+                bar = _ProgressBar(f"flight {n + 1}/{len(logs)}")
+                rep = analyze_flight(lg, model, progress=bar)
+                for s in SENSORS:
+                    acf = rep.sensors[s].get("acf")
+                    if acf:
+                        acfs[s].append(AcfEstimate.from_json(acf))
+            out = {}
             for s in SENSORS:
-                acf = rep.sensors[s].get("acf")
-                if acf:
-                    acfs[s].append(AcfEstimate.from_json(acf))
-        out = {}
-        for s in SENSORS:
-            if acfs[s]:
-                out[s] = pool(acfs[s], tau_prior_s=model.axis(s).tau_s)
-        return out
+                if acfs[s]:
+                    out[s] = pool(acfs[s], tau_prior_s=model.axis(s).tau_s)
+            return out
 
-    try:
-        tuned, history = iterate_tuning(
-            run,
-            prior,
-            flights=flights,
-            versions={"navhealth": __version__, "algorithm": ALGORITHM_VERSION},
-        )
-    except ValueError as exc:
-        raise CliError(str(exc)) from None
+        try:
+            tuned, history = iterate_tuning(
+                run, prior, flights=flights, versions=versions, k_sd=args.k_sd
+            )
+        except ValueError as exc:
+            raise CliError(str(exc)) from None
+        how = f"ACF, {len(history)} iteration(s) over {len(logs)} flight(s)"
     Path(args.out).write_text(json.dumps(tuned.to_dict(), indent=1) + "\n", encoding="utf-8")
     block = tuned.identified or {}
     for s in SENSORS:
         e = block.get(s)
-        if not e:
-            print(f"  {s:8s} not identified")
+        if not e or e.get("tau_s") is None:
+            print(f"  {s:8s} not identified: {(e or {}).get('reason') or 'no estimate'}")
             continue
         ci = e.get("tau_ci_s") or [None, None]
         tau = e.get("tau_s")
@@ -263,7 +354,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
             f"  {s:8s} tau {'-' if tau is None else f'{tau:.0f}'} s [{lo}, {hi}]"
             f"  {'ADOPTED' if e.get('adopted') else 'kept prior'}: {e.get('reason', '')}"
         )
-    print(f"tuned model ({len(history)} iteration(s), {len(logs)} flight(s)): {args.out}")
+    print(f"tuned model ({how}): {args.out}")
     return 0
 
 
@@ -348,6 +439,18 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("logs", metavar="LOG", nargs="+")
     i.add_argument("--out", metavar="M.json", required=True, help="tuned model output")
     i.add_argument("--model", metavar="PRIOR", help="prior sensor model (JSON or preset)")
+    i.add_argument(
+        "--method",
+        choices=("likelihood", "acf"),
+        default="likelihood",
+        help="likelihood (default): each flight re-filtered over a tau grid per sensor, the "
+        "innovation log-likelihoods summed over flights; acf: pool the analyses' "
+        "autocorrelations (fast, but biased for weakly observable states, docs/validation.md)",
+    )
+    i.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    i.add_argument(
+        "--k-sd", type=float, default=2.0, help="adopt a tau only beyond this many sd (default 2)"
+    )
     i.set_defaults(func=cmd_identify)
 
     c = sub.add_parser(

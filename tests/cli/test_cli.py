@@ -105,9 +105,33 @@ def test_identify_refuses_mixed_units(flight, tmp_path):
 
 def test_identify_writes_a_complete_model(flight, tmp_path):
     out = tmp_path / "m.json"
-    r = run("identify", str(flight), "--out", str(out))
+    r = run("identify", str(flight), "--out", str(out), "--method", "acf")
     assert r.returncode == 0, r.stderr
     model = json.loads(out.read_text())
     assert model["schema"] == "navhealth.sensor-model/1"
     assert set(model["accel"]) == {"x", "y", "z"} and "gnss" in model
-    assert "provenance" in model
+    assert "provenance" in model and "ACF" in r.stdout
+
+
+def test_identify_by_likelihood_leaves_failed_flights_out(flight, tmp_path):
+    healthy = tmp_path / "h.zip"
+    assert run("simulate", str(healthy), "--duration", "600", "--seed", "5").returncode == 0
+    out = tmp_path / "m.json"
+    r = run("identify", str(flight), str(healthy), "--out", str(out))  # likelihood by default
+    assert r.returncode == 0, r.stderr
+    assert "left out of the pool (accel_y failed" in r.stdout, r.stdout
+    assert "flight 2/2" in r.stderr and "31 times" in r.stderr  # progress
+    model = json.loads(out.read_text())
+    prov = model["provenance"]
+    assert prov["method"] == "likelihood" and len(prov["excluded"]) == 1
+    assert len(prov["flights"]) == 1 and prov["flights"][0] not in prov["excluded"]
+    for s in ("accel_x", "gyro_z"):
+        entry = model["identified"][s]
+        assert entry["likelihood"]["n_records"] == 1 and len(entry["likelihood"]["taus_s"]) == 6
+        assert entry["adopted"] in (True, False) and entry["reason"]
+    # only the failed flight: a complete model that says why nothing was identified
+    r = run("identify", str(flight), "--out", str(out), "--jobs", "1")
+    assert r.returncode == 0, r.stderr
+    entry = json.loads(out.read_text())["identified"]["gyro_x"]
+    assert entry["adopted"] is False and "every flight has a failed unit" in entry["reason"]
+    assert "Traceback" not in r.stderr
