@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
@@ -159,16 +160,36 @@ def correction_cusum(
     z[~np.isfinite(z)] = 0.0
     out: list[tuple[float, float]] = []
     start = int(np.searchsorted(t, t[0] + skip_s)) if len(t) else 0
+    onset = np.empty(len(z), dtype=np.int64)
+    alarm = np.empty(len(z), dtype=np.int64)
     for sign in (1.0, -1.0):
-        g, last0 = 0.0, start
-        for i in range(start, len(z)):
-            g = max(0.0, g + sign * z[i] - allowance)
-            if g == 0.0:
-                last0 = i
-            elif g > limit:
-                out.append((float(t[min(last0 + 1, i)]), float(t[i])))
-                g, last0 = 0.0, i
+        m = _cusum_alarms(z, start, sign, float(allowance), float(limit), onset, alarm)
+        out += [(float(t[onset[k]]), float(t[alarm[k]])) for k in range(m)]
     return sorted(out)
+
+
+@numba.njit(cache=True)
+def _cusum_alarms(z, start, sign, allowance, limit, onset, alarm):
+    """One-sided CUSUM ``g <- max(0, g + sign z - allowance)`` of :func:`correction_cusum`.
+
+    Writes the epoch of each alarm and of its change point (the epoch after g was last zero)
+    into alarm[:m] and onset[:m]; returns m.
+    """
+    g = 0.0
+    last0 = start
+    m = 0
+    for i in range(start, z.shape[0]):
+        v = g + sign * z[i] - allowance
+        g = v if v > 0.0 else 0.0
+        if g == 0.0:
+            last0 = i
+        elif g > limit:
+            onset[m] = min(last0 + 1, i)
+            alarm[m] = i
+            m += 1
+            g = 0.0
+            last0 = i
+    return m
 
 
 class EnvelopeTest(NamedTuple):

@@ -186,13 +186,21 @@ def build_transition(lin, ci, cf, F, Phi, G, q):
     p = n - 3
     dt = lin[L_DT]
     build_F(lin, ci, cf, F)
-    # Phi = I + A + A^2 / 2, A = F dt
+    # Phi = I + A + A^2 / 2, A = F dt. F is sparse (about 66 of 225 entries at 15 states): the
+    # products skip its zeros, accumulating (F F)_ij over k in ascending order as a dense sum
+    # would, so Phi is bit for bit the dense result (a skipped term is an exact 0 * finite).
+    s = np.empty(n)
     for i in range(n):
         for j in range(n):
-            s = 0.0
-            for k in range(n):
-                s += F[i, k] * F[k, j]
-            Phi[i, j] = F[i, j] * dt + 0.5 * s * dt * dt
+            s[j] = 0.0
+        for k in range(n):
+            f = F[i, k]
+            if f == 0.0:
+                continue
+            for j in range(n):
+                s[j] += f * F[k, j]
+        for j in range(n):
+            Phi[i, j] = F[i, j] * dt + 0.5 * s[j] * dt * dt
         Phi[i, i] += 1.0
     for j in range(3):
         Phi[I_BA + j, I_BA + j] = math.exp(-dt / cf[CF_TAU_A + j])
@@ -209,12 +217,16 @@ def build_transition(lin, ci, cf, F, Phi, G, q):
             G0[6 + i, 3 + j] = -c
     for k in range(n - N_NAV):
         G0[N_NAV + k, 6 + k] = 1.0
-    for i in range(n):
+    for i in range(n):  # G = G0 + sum_k (0.5 dt F_ik) G0[k] in ascending k, zeros skipped
         for j in range(p):
-            s = G0[i, j]
-            for k in range(n):
-                s += 0.5 * dt * F[i, k] * G0[k, j]
-            G[i, j] = s
+            G[i, j] = G0[i, j]
+        for k in range(n):
+            f = F[i, k]
+            if f == 0.0:
+                continue
+            f = 0.5 * dt * f
+            for j in range(p):
+                G[i, j] += f * G0[k, j]
     for j in range(3):
         q[j] = cf[CF_ND_A + j] ** 2 * dt
         q[3 + j] = cf[CF_ND_G + j] ** 2 * dt
@@ -663,22 +675,26 @@ def ins_smooth(
                         acc += Ui[r, k] * di[k] * Ui[c, k]
                     P[r, c] = acc
                     P[c, r] = acc
-            for r in range(n):  # dx = P lambda
-                acc = 0.0
-                for k in range(n):
-                    acc += P[r, k] * lam[k]
-                out_dx[i, r] = acc
-            for r in range(n):  # T = Lambda P
-                for c in range(n):
-                    acc = 0.0
-                    for k in range(n):
-                        acc += Lam[r, k] * P[k, c]
-                    T[r, c] = acc
-            for r in range(n):  # diag(P T)
-                acc = 0.0
-                for k in range(n):
-                    acc += P[r, k] * T[k, r]
-                out_dPdiag[i, r] = acc
+            # dx and diag(P T) sum over k in ascending order, as the textbook dot products do,
+            # with the entries side by side; P is exactly symmetric (built so), so P[k, r]
+            # stands for P[r, k]. T = Lambda P is one BLAS product (2-3x the loops at n = 15;
+            # it rounds differently from them, in the last bits).
+            for r in range(n):
+                v[r] = 0.0
+            for k in range(n):  # dx = P lambda
+                lk = lam[k]
+                for r in range(n):
+                    v[r] += P[k, r] * lk
+            for r in range(n):
+                out_dx[i, r] = v[r]
+            np.dot(Lam, P, T)  # T = Lambda P
+            for r in range(n):
+                v[r] = 0.0
+            for k in range(n):  # diag(P T)
+                for r in range(n):
+                    v[r] += P[k, r] * T[k, r]
+            for r in range(n):
+                out_dPdiag[i, r] = v[r]
             for bidx in range(nb):
                 o = block_start[bidx]
                 for r in range(3):
@@ -688,13 +704,20 @@ def ins_smooth(
                             acc += P[o + r, k] * T[k, o + c]
                         out_blocks[i, bidx, r, c] = acc
             if do_lag:  # T = Lambda P here; before the channels reuse the workspaces
-                lag_chains_step(
-                    i, P, T, U_next, d_next, Phi_next, lag_states, lag_step, lag_stride,
-                    chW, ch_q, out_lag, Yl,
-                )  # fmt: skip
-                U_next[:, :] = Upri[i - a0]
-                d_next[:] = dpri[i - a0]
-                Phi_next[:, :] = Phibuf[i - a0]
+                if i + 1 < b0:  # epoch i + 1's prior and the step i -> i+1, in the buffers
+                    lag_chains_step(
+                        i, P, T, Upri[i + 1 - a0], dpri[i + 1 - a0], Phibuf[i + 1 - a0],
+                        lag_states, lag_step, lag_stride, chW, ch_q, out_lag, Yl,
+                    )  # fmt: skip
+                else:  # ... or carried over from the later segment
+                    lag_chains_step(
+                        i, P, T, U_next, d_next, Phi_next, lag_states, lag_step, lag_stride,
+                        chW, ch_q, out_lag, Yl,
+                    )  # fmt: skip
+                if i == a0:  # the buffers are refilled by the earlier segment
+                    U_next[:, :] = Upri[0]
+                    d_next[:] = dpri[0]
+                    Phi_next[:, :] = Phibuf[0]
             # channels in reverse processing order
             for j in range(N_CHANNELS - 1, -1, -1):
                 if rec_used[i, j] == 0:

@@ -134,16 +134,28 @@ def mbf_channel_step(lam, Lam, h, K, nu, alpha, v):
         v[a] = t  # v = Lam K
         sk += K[a] * t  # sk = K' Lam K
     sk += 1.0 / alpha
+    # the rank-2 update only touches the rows and columns where h is nonzero (an observation
+    # row has a few): elsewhere every term is an exact 0 * finite, so those entries are skipped
     for a in range(n):
-        for b in range(n):
-            Lam[a, b] += -h[a] * v[b] - v[a] * h[b] + sk * h[a] * h[b]
+        ha = h[a]
+        if ha != 0.0:
+            for b in range(n):
+                Lam[a, b] += -ha * v[b] - v[a] * h[b] + sk * ha * h[b]
+        else:
+            va = v[a]
+            for b in range(n):
+                hb = h[b]
+                if hb != 0.0:
+                    Lam[a, b] += -ha * v[b] - va * hb + sk * ha * hb
 
 
 @numba.njit(cache=True)
 def mbf_time_step(lam, Lam, Phi, T, v):
     """Back across a time step: lam <- Phi' lam, Lam <- Phi' Lam Phi (symmetrised), in place.
 
-    T (n, n) and v (n,) are workspaces; Phi is only read.
+    T (n, n) and v (n,) are workspaces; Phi is only read. The two products are BLAS calls
+    (at n = 15 two to three times the speed of the loops; Lam is kept exactly symmetric by
+    mirroring the upper triangle).
     """
     n = lam.shape[0]
     for a in range(n):
@@ -152,19 +164,11 @@ def mbf_time_step(lam, Lam, Phi, T, v):
             s += Phi[b, a] * lam[b]
         v[a] = s
     lam[:] = v
-    for a in range(n):  # T = Lam Phi
-        for b in range(n):
-            s = 0.0
-            for c in range(n):
-                s += Lam[a, c] * Phi[c, b]
-            T[a, b] = s
-    for a in range(n):  # Lam = Phi' T
-        for b in range(a, n):
-            s = 0.0
-            for c in range(n):
-                s += Phi[c, a] * T[c, b]
-            Lam[a, b] = s
-            Lam[b, a] = s
+    np.dot(Lam, Phi, T)  # T = Lam Phi
+    np.dot(Phi.T, T, Lam)  # Lam = Phi' T, then symmetrised from its upper triangle
+    for a in range(n):
+        for b in range(a + 1, n):
+            Lam[b, a] = Lam[a, b]
 
 
 @numba.njit(cache=True)
@@ -292,22 +296,35 @@ def smoother_gain_apply(P, U_prior, d_prior, Phi, W, Y):
     A zero pivot d_k = 0 is treated as a pseudo-inverse.
     """
     n = P.shape[0]
-    Ui = np.zeros((n, n))
-    for c in range(n - 1, -1, -1):
-        Ui[c, c] = 1.0
-        for r in range(c - 1, -1, -1):
-            acc = 0.0
-            for k in range(r + 1, c + 1):
-                acc += U_prior[r, k] * Ui[k, c]
-            Ui[r, c] = -acc
-    Z = np.dot(Ui, W)
+    Ui = np.empty((n, n))
+    Z = np.empty_like(Y)
+    _unit_upper_inverse_into(U_prior, Ui)
+    np.dot(Ui, W, Z)
     for r in range(n):
         inv = 1.0 / d_prior[r] if d_prior[r] > 0.0 else 0.0
         for c in range(Z.shape[1]):
             Z[r, c] *= inv
-    Y[:, :] = np.dot(Ui.T, Z)  # P-^{-1} W
-    Z = np.dot(Phi.T, Y)
-    W[:, :] = np.dot(P, Z)
+    np.dot(Ui.T, Z, Y)  # P-^{-1} W
+    np.dot(Phi.T, Y, Z)
+    np.dot(P, Z, W)
+
+
+@numba.njit(cache=True)
+def _unit_upper_inverse_into(U, Ui):
+    """Ui = U^{-1} of a unit upper triangular U, row by row from the last.
+
+    Ui[r, c] = -sum_{k=r+1..c} U[r, k] Ui[k, c], accumulated over k in ascending order (the
+    same value as the column-wise sum), the rows' entries side by side.
+    """
+    n = U.shape[0]
+    for r in range(n - 1, -1, -1):
+        for c in range(n):
+            Ui[r, c] = 0.0
+        for k in range(r + 1, n):
+            u = U[r, k]
+            for c in range(k, n):
+                Ui[r, c] -= u * Ui[k, c]
+        Ui[r, r] = 1.0
 
 
 @numba.njit(cache=True)

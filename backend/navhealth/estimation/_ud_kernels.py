@@ -101,13 +101,28 @@ def ud_matvec(U, d, v, out):
 def innovation_variance(U, d, h, r):
     """alpha = h U D U' h' + r (predicted innovation variance), O(n^2)."""
     n = U.shape[0]
+    f = np.zeros(n)
+    _ut_h_into(U, h, f)
     a = r
     for j in range(n):
-        f = 0.0
-        for i in range(j + 1):
-            f += U[i, j] * h[i]  # f = U' h
-        a += d[j] * f * f
+        a += d[j] * f[j] * f[j]
     return a
+
+
+@numba.njit(cache=True)
+def _ut_h_into(U, h, f):
+    """f += U' h for unit upper triangular U (f zeroed by the caller), O(n nnz(h)).
+
+    Each f_j = sum_{i<=j} U_ij h_i is accumulated over i in ascending order, skipping the
+    zeros of h (an observation row has a few nonzeros): bit for bit the dense sum.
+    """
+    n = U.shape[0]
+    for i in range(n):
+        hi = h[i]
+        if hi == 0.0:
+            continue
+        for j in range(i, n):
+            f[j] += U[i, j] * hi
 
 
 # --------------------------------------------------------------------------------------------
@@ -121,15 +136,12 @@ def bierman_update(x, U, d, h, r, nu, K_out):
     K_out (n,) receives the applied gain P h' / alpha. Returns alpha = h P h' + r.
     """
     n = x.shape[0]
-    f = np.empty(n)
+    f = np.zeros(n)
     g = np.empty(n)
     b = K_out  # b accumulates the unnormalised gain P h'
+    _ut_h_into(U, h, f)  # f = U' h'
     for j in range(n):
-        s = 0.0
-        for i in range(j + 1):
-            s += U[i, j] * h[i]
-        f[j] = s  # f = U' h'
-        g[j] = d[j] * s  # g = d o f
+        g[j] = d[j] * f[j]  # g = d o f
     a_prev = r
     for k in range(n):
         a_k = a_prev + f[k] * g[k]  # a_k = a_{k-1} + f_k g_k

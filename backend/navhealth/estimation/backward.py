@@ -124,8 +124,8 @@ class SmoothedFlight:
 
 
 #: chains kept alive at once by the lag-covariance sampling; they advance together, one RTS
-#: gain product per epoch on all their columns (measured at 15 states: 0.12 s per flight-hour
-#: for the products alone, 0.2-0.4 s of smoothing in make bench's cycle)
+#: gain product per epoch on all their columns (measured at 15 states: 0.09-0.11 s per
+#: flight-hour for the products alone, about 0.1 s of smoothing in make bench's cycle)
 LAG_CHAINS = 4
 #: lag samples over the covered span (intermediate lags are interpolated)
 LAG_SAMPLES = 400
