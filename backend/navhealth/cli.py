@@ -210,38 +210,53 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def _likelihood_job(
-    path: str, model: dict, progress: bool = False
-) -> tuple[str, float, list[str], dict[str, dict]]:
-    """One flight of ``identify --method likelihood``: its decisions, then (when no unit
-    failed) its log-likelihood curve over each sensor's tau. Runs in a worker process."""
-    from navhealth.cycle import analyze_flight
+    path: str, model: dict, extra: dict | None = None, analyse: bool = True,
+    progress: bool = False,
+) -> tuple[str, float, list[str], dict[str, dict]]:  # fmt: skip
+    """One flight of ``identify --method likelihood`` (runs in a worker process).
+
+    With ``analyse``: the flight's decisions first, and nothing more when a unit failed.
+    Then its log-likelihood curve over each sensor's tau on the grid, or with ``extra``
+    (sensor -> list, a refinement) at those tau values only.
+    """
+    from navhealth.cycle import CycleOptions, analyze_flight
     from navhealth.identification.refilter import flight_tau_likelihoods
     from navhealth.sensor_model import parse_model
 
     log, prior = _read_log(path), parse_model(model)
     fid = log.manifest.flight_id
     bar = _ProgressBar(f"{fid}") if progress else None
-    rep = analyze_flight(log, prior, progress=lambda st, f: bar(st, 0.1 * f) if bar else None)
-    failed = rep.summary()["failed"]
-    if failed:
-        if bar:
-            bar("excluded", 1.0)
-        return fid, log.duration_s, failed, {}
+    failed: list[str] = []
+    head = 0.0
+    options = CycleOptions().filter
+    if analyse:
+        head = 0.1
+        rep = analyze_flight(log, prior, progress=lambda st, f: bar(st, head * f) if bar else None)
+        failed, options = rep.summary()["failed"], rep.options.filter
+        if failed:
+            if bar:
+                bar("excluded", 1.0)
+            return fid, log.duration_s, failed, {}
 
     def step(done: int, total: int) -> None:
         if bar:
-            bar(f"tau run {done}/{total}", 0.1 + 0.9 * done / total)
+            bar(f"tau run {done}/{total}", head + (1 - head) * done / total)
 
-    curves = flight_tau_likelihoods(log, prior, options=rep.options.filter, progress=step)
+    curves = flight_tau_likelihoods(log, prior, options=options, taus=extra, progress=step)
     return fid, log.duration_s, [], {s: c.to_json() for s, c in curves.items()}
 
 
 def _identify_by_likelihood(args: argparse.Namespace, prior, versions: dict):  # noqa: ANN001, ANN202
-    """Pool the flights' likelihood curves per sensor and tune the prior once."""
+    """Pool the flights' likelihood curves per sensor (refined where needed), tune once."""
     from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import get_context
 
-    from navhealth.identification import Identification, TauLikelihood, identify_pooled, tune_model
+    from navhealth.identification import (
+        Identification,
+        TauLikelihood,
+        tune_by_likelihood,
+        tune_model,
+    )
     from navhealth.identification.likelihood import METHOD
     from navhealth.sensor_model import SENSORS
 
@@ -251,42 +266,66 @@ def _identify_by_likelihood(args: argparse.Namespace, prior, versions: dict):  #
         f"identify: {len(args.logs)} flight(s), each analysed and then re-filtered "
         f"{1 + 5 * len(SENSORS)} times (tau grid per sensor), {jobs} process(es)"
     )
-    spec = prior.to_dict()
+    pool = ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) if jobs > 1 else None
+
+    def run_pass(paths: list[str], taus: dict, extra: dict | None, analyse: bool) -> list:
+        data = prior.to_dict()
+        for s, tau in taus.items():
+            kind, ax = s.split("_")
+            data[kind][ax]["tau_s"] = tau
+        changed = [f"{s} {tau:.0f} s" for s, tau in taus.items() if tau != prior_taus[s]]
+        what = ("first pass" if analyse else "grid") if extra is None else "refinement"
+        what += f" ({', '.join(changed)})" if changed else ""
+        if pool is None:
+            return [_likelihood_job(p, data, extra, analyse, progress=True) for p in paths]
+        futs = [pool.submit(_likelihood_job, p, data, extra, analyse) for p in paths]
+        out = []
+        for n, fut in enumerate(futs, start=1):
+            out.append(fut.result())
+            fid, _, failed, _ = out[-1]
+            note = f"excluded: {', '.join(failed)} failed" if failed else "done"
+            _progress(f"{what}: flight {n}/{len(futs)} {fid}: {note} "
+                      f"({time.perf_counter() - t0:.0f} s)")  # fmt: skip
+        return out
+
+    prior_taus = {s: prior.axis(s).tau_s for s in SENSORS}
     try:
-        if jobs == 1:
-            results = [_likelihood_job(p, spec, progress=True) for p in args.logs]
-        else:
-            with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as ex:
-                futs = [ex.submit(_likelihood_job, p, spec) for p in args.logs]
-                results = []
-                for n, fut in enumerate(futs, start=1):
-                    results.append(fut.result())
-                    fid, _, failed, _ = results[-1]
-                    note = f"excluded: {', '.join(failed)} failed" if failed else "done"
-                    _progress(f"flight {n}/{len(futs)} {fid}: {note} "
-                              f"({time.perf_counter() - t0:.0f} s)")  # fmt: skip
+        first = run_pass(list(args.logs), prior_taus, None, True)
+        used = [(p, r) for p, r in zip(args.logs, first, strict=True) if not r[2]]
+        for fid, _, failed, _ in first:
+            if failed:
+                print(f"  {fid}: left out of the pool ({', '.join(failed)} failed on it)")
+
+        def evaluate(taus, extra):  # noqa: ANN001, ANN202
+            if extra is None and taus == prior_taus:
+                res = [r for _, r in used]  # the first pass
+            else:
+                ex = None if extra is None else {s: [float(v) for v in t] for s, t in extra.items()}
+                res = run_pass([p for p, _ in used], dict(taus), ex, False)
+            return [{s: TauLikelihood.from_json(c) for s, c in r[3].items()} for r in res]
+
+        if used:
+            sigmas = {s: prior.axis(s).bias_sigma for s in SENSORS}
+            ids, _, order, _ = tune_by_likelihood(evaluate, prior_taus, sigmas, k_sd=args.k_sd)
+            if order:
+                print("  adopted one at a time, the others re-identified each time: "
+                      + ", ".join(order))  # fmt: skip
+        else:  # still a complete model, with the reason in its identified block
+            why = "every flight has a failed unit: no healthy flight to identify on"
+            none = Identification(None, None, None, None, None, 0.0, 0, 0, "none", why, METHOD)
+            ids = dict.fromkeys(SENSORS, none)
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    used = [(fid, c) for fid, _, failed, c in results if not failed]
-    for fid, _, failed, _ in results:
-        if failed:
-            print(f"  {fid}: left out of the pool ({', '.join(failed)} failed on it)")
-    if used:
-        ids = identify_pooled(
-            {s: [TauLikelihood.from_json(c[s]) for _, c in used] for s in SENSORS},
-            {s: prior.axis(s).bias_sigma for s in SENSORS},
-        )
-    else:  # still a complete model, with the reason in its identified block
-        why = "every flight has a failed unit: no healthy flight to identify on"
-        none = Identification(None, None, None, None, None, 0.0, 0, 0, "none", why, METHOD)
-        ids = dict.fromkeys(SENSORS, none)
+    finally:
+        if pool is not None:
+            pool.shutdown()
     # sigma is held in the likelihood: only tau is adopted
     tuned, _ = tune_model(
-        prior, ids, flights=[f for f, _ in used], versions=versions, k_sd=args.k_sd,
+        prior, ids, flights=[r[0] for _, r in used], versions=versions, k_sd=args.k_sd,
         adopt_sigma=False,
     )  # fmt: skip
     prov = dict(tuned.provenance or {})
-    prov.update(method="likelihood", excluded=[f for f, _, fl, _ in results if fl])
+    prov.update(method="likelihood", excluded=[r[0] for r in first if r[2]])
     data = tuned.to_dict()
     data["provenance"] = prov
     return type(tuned).model_validate(data), f"likelihood over {len(used)} flight(s)"

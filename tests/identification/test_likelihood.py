@@ -15,10 +15,14 @@ from navhealth.identification import (
     TauLikelihood,
     accept,
     flight_curve,
+    identify_by_likelihood,
     identify_from_likelihood,
     identify_pooled,
+    merge_curves,
     pool_likelihoods,
+    refinement_taus,
     tau_grid,
+    tune_by_likelihood,
 )
 from navhealth.identification.likelihood import DROP_95
 
@@ -146,3 +150,77 @@ def test_wilks_interval_covers_the_truth_at_its_nominal_rate():
     # the reported sd is the spread of the estimates (curvature vs Monte Carlo, within 25 %)
     assert abs(np.median(ests)) < 0.1
     assert np.median(sds) == pytest.approx(np.std(ests), rel=0.25), (np.median(sds), np.std(ests))
+
+
+def _scale_loglik(u: np.ndarray, u0: float, n: float) -> np.ndarray:
+    """Log-likelihood of a scale parameter (n exponential samples of mean e^u0) in u = ln tau:
+    sharp and far from quadratic across a ratio-2 grid when n is large."""
+    d = np.asarray(u) - u0
+    return -n * (np.exp(d) - 1.0 - d)
+
+
+def test_refinement_places_a_sharp_maximum_the_coarse_grid_cannot():
+    from scipy.optimize import brentq
+
+    prior, u0, n = 300.0, math.log(341.0), 500.0  # sd(ln tau) = 1/sqrt(n) = 0.045
+
+    def evaluate(extra):
+        taus = tau_grid(prior) if extra is None else np.append(extra["accel_x"], prior)
+        taus = np.unique(taus)
+        return [{"accel_x": flight_curve(taus, _scale_loglik(np.log(taus), u0, n),
+                                         tau_prior_s=prior, T_s=3600.0)}]  # fmt: skip
+
+    coarse = identify_from_likelihood(evaluate(None)[0]["accel_x"])
+    assert refinement_taus(evaluate(None)[0]["accel_x"]).size >= 4
+    ids, flights = identify_by_likelihood(evaluate)
+    fine = ids["accel_x"]
+    assert flights[0]["accel_x"].taus_s.size > 6
+    # the exact maximum and Wilks interval of the scale log-likelihood
+    f = lambda u: _scale_loglik(u, u0, n) + DROP_95  # noqa: E731
+    lo, hi = math.exp(brentq(f, u0 - 1, u0)), math.exp(brentq(f, u0, u0 + 1))
+    assert fine.tau_s == pytest.approx(341.0, rel=0.005)
+    assert fine.tau_ci_s[0] == pytest.approx(lo, rel=0.005)
+    assert fine.tau_ci_s[1] == pytest.approx(hi, rel=0.005)
+    assert abs(math.log(coarse.tau_s / 341.0)) > abs(math.log(fine.tau_s / 341.0))
+    # a wide peak is left alone
+    wide = flight_curve(tau_grid(prior), _scale_loglik(np.log(tau_grid(prior)), u0, 3.0),
+                        tau_prior_s=prior, T_s=1.0)  # fmt: skip
+    assert refinement_taus(wide).size == 0
+
+
+def test_merge_takes_the_union_and_refuses_other_flights():
+    a = _quadratic_curve(500.0, 0.4, 300.0)
+    extra = flight_curve([300.0, 410.0, 520.0], [0.0, 1.0, 2.0], tau_prior_s=300.0, T_s=3600.0)
+    m = merge_curves(a, extra)
+    assert m.taus_s.size == 8 and np.all(np.diff(m.taus_s) > 0)
+    assert m.loglik[list(m.taus_s).index(410.0)] == 1.0
+    with pytest.raises(ValueError, match="same flights and prior"):
+        merge_curves(a, _quadratic_curve(500.0, 0.4, 400.0))
+
+
+def test_greedy_tuning_adopts_the_cause_and_re_identifies_the_coupled_axis():
+    """A toy of the paper's case: gyro x is 1000 s against a 300 s prior; accel y's own tau
+    is right (300 s), but its slice is pulled to 380 s while gyro x is mis-modelled. Adopting
+    both at once would retune accel y; one at a time, accel y is re-identified under the
+    adopted gyro x and kept."""
+    prior = {"gyro_x": 300.0, "accel_y": 300.0}
+    calls = []
+
+    def evaluate(taus, extra):
+        calls.append((dict(taus), extra is not None))
+        peaks = {"gyro_x": 1000.0, "accel_y": 300.0 if taus["gyro_x"] > 600 else 380.0}
+        out = {}
+        for s, tau_p in taus.items():
+            grid = tau_grid(tau_p) if extra is None or s not in extra else np.unique(
+                np.append(extra[s], tau_p))  # fmt: skip
+            ll = _scale_loglik(np.log(grid), math.log(peaks[s]), 400.0)
+            out[s] = flight_curve(grid, ll, tau_prior_s=tau_p, T_s=3600.0)
+        return [out]
+
+    ids, taus, order, flights = tune_by_likelihood(evaluate, prior)
+    assert order == ["gyro_x"]
+    assert taus["gyro_x"] == pytest.approx(1000.0, rel=0.01) and taus["accel_y"] == 300.0
+    assert not accept(ids["accel_y"], tau_prior_s=300.0)[0]
+    assert accept(ids["gyro_x"], tau_prior_s=300.0)[0]  # against the original prior
+    assert calls[0] == (prior, False) and any(t["gyro_x"] > 600 for t, _ in calls)
+    assert set(flights[0]) == {"gyro_x", "accel_y"}

@@ -19,13 +19,24 @@ values: this is the likelihood along tau, sigma held at the model's steady-state
 
 The grid is fixed in factors of the prior tau (:data:`GRID_FACTORS`), so each flight's curve
 can be computed once, stored and pooled later by addition; curves on different grids (flights
-analysed under different priors) cannot be added and are refused.
+analysed under different priors) cannot be added and are refused. A pool of many flights of a
+well observable sensor peaks far more sharply than the grid's spacing (30 flight-hours of a
+mid-grade accelerometer: sd(ln tau) = 0.04 against nodes 0.69 apart), and a spline through
+nodes that far down the curve cannot place the maximum; :func:`identify_by_likelihood` then
+re-filters the pooled flights at a few more tau around the coarse maximum
+(:func:`refinement_taus`) until the nodes bracket it within about one sd.
+
+Each curve is a slice: the other sensors sit at their model values. A coupled sensor's curve
+is pulled by a wrong tau elsewhere (in the paper's case accel_y, coupled to gyro x through
+the tilt, came out 2.2-2.4 sd from its correct prior while gyro x was still at 300 s), so
+:func:`tune_by_likelihood` adopts one sensor at a time, the most significant, and
+re-identifies the rest under the updated model (ALGORITHMS 6.2 step 9, iterated).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,6 +44,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from navhealth.identification.gauss_markov import Identification
+from navhealth.identification.tuning import DEFAULT_BOUNDS_S, accept
 
 SCHEMA = "navhealth.tau-likelihood/1"
 #: tau grid in factors of the prior; ratio 2 keeps the pooled curve smooth between nodes
@@ -41,6 +53,10 @@ GRID_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
 #: chi2_1(0.95) / 2: the log-likelihood drop at the ends of the 95 % interval
 DROP_95 = 1.9207294103470994
 METHOD = "innovation-likelihood+wilks"
+#: refinement nodes around a coarse maximum, in its sd of ln tau
+REFINE_STEPS = (-2.0, -1.0, 0.0, 1.0, 2.0)
+#: refine while the nodes bracketing the maximum are more than this many sd apart
+REFINE_GAP_SD = 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,7 +138,11 @@ def tau_grid(tau_prior_s: float, factors: Sequence[float] = GRID_FACTORS) -> np.
 
 
 def flight_curve(
-    taus_s: Sequence[float], loglik: Sequence[float], *, tau_prior_s: float, T_s: float
+    taus_s: Sequence[float] | np.ndarray,
+    loglik: Sequence[float] | np.ndarray,
+    *,
+    tau_prior_s: float,
+    T_s: float,
 ) -> TauLikelihood:
     """One flight's curve from the absolute log-likelihoods of its runs at ``taus_s``."""
     taus, ll = np.asarray(taus_s, float), np.asarray(loglik, float)
@@ -154,6 +174,134 @@ def pool_likelihoods(curves: Sequence[TauLikelihood]) -> TauLikelihood:
         float(sum(c.T_s for c in curves)),
         int(sum(c.n_records for c in curves)),
     )
+
+
+def merge_curves(a: TauLikelihood, b: TauLikelihood) -> TauLikelihood:
+    """One flight's curve on the union of two grids (both relative to the same prior run)."""
+    if not math.isclose(a.tau_prior_s, b.tau_prior_s, rel_tol=1e-9) or a.n_records != b.n_records:
+        raise ValueError("tau likelihood: merge needs curves of the same flights and prior")
+    taus, ll = list(a.taus_s), list(a.loglik)
+    for t, v in zip(b.taus_s, b.loglik, strict=True):
+        if not np.any(np.isclose(a.taus_s, t, rtol=1e-9)):
+            taus.append(float(t))
+            ll.append(float(v))
+    order = np.argsort(taus)
+    return TauLikelihood(
+        a.tau_prior_s, np.asarray(taus)[order], np.asarray(ll)[order], a.T_s, a.n_records
+    )
+
+
+def _spline_max(curve: TauLikelihood, n_dense: int = 4001):
+    u_grid = np.log(curve.taus_s)
+    spline = CubicSpline(u_grid, curve.loglik, bc_type="not-a-knot")
+    u = np.linspace(u_grid[0], u_grid[-1], n_dense)
+    ll = spline(u)
+    return u_grid, spline, u, ll, int(np.argmax(ll))
+
+
+def refinement_taus(curve: TauLikelihood) -> np.ndarray:
+    """More tau values for a (pooled) curve whose maximum falls between nodes too far apart.
+
+    Returns the points ``u_hat + REFINE_STEPS * sd`` (in ln tau, sd from the spline's
+    curvature) that are not already nodes, or an empty array when the maximum is at a grid end,
+    the curve is not concave there, or the nodes around it are within ``REFINE_GAP_SD`` sd.
+    """
+    u_grid, spline, u, _, j = _spline_max(curve)
+    if j == 0 or j == u.size - 1:
+        return np.empty(0)
+    u_hat = float(u[j])
+    curv = -float(spline(u_hat, 2))
+    if not curv > 0:
+        return np.empty(0)
+    sd = 1.0 / math.sqrt(curv)
+    k = int(np.searchsorted(u_grid, u_hat))
+    gap = u_grid[min(k, u_grid.size - 1)] - u_grid[max(k - 1, 0)]
+    if gap <= REFINE_GAP_SD * sd:
+        return np.empty(0)
+    pts = u_hat + sd * np.asarray(REFINE_STEPS)
+    pts = pts[(pts > u_grid[0]) & (pts < u_grid[-1])]
+    keep = [p for p in pts if np.min(np.abs(u_grid - p)) > 0.25 * sd]
+    return np.exp(np.asarray(keep, dtype=float))
+
+
+#: ``evaluate(extra)``: every pooled flight's curves, one dict per flight in a fixed order;
+#: ``extra`` None for the coarse grid, else sensor -> tau values to add
+Evaluate = Callable[[Mapping[str, np.ndarray] | None], list[dict[str, TauLikelihood]]]
+
+
+def identify_by_likelihood(
+    evaluate: Evaluate,
+    sigmas: Mapping[str, float] | None = None,
+    *,
+    max_refine: int = 2,
+) -> tuple[dict[str, Identification], list[dict[str, TauLikelihood]]]:
+    """Pooled identification of every sensor's tau from the flights ``evaluate`` runs.
+
+    The flights are evaluated on the coarse grid, pooled, and re-evaluated at
+    :func:`refinement_taus` of each pooled curve (at most ``max_refine`` times) before the
+    final identification. Returns the identifications and each flight's final curves.
+    """
+    flights = evaluate(None)
+    if not flights:
+        raise ValueError("identify_by_likelihood needs at least one flight")
+    sensors = list(flights[0])
+    for _ in range(max_refine):
+        extra = {}
+        for s in sensors:
+            t = refinement_taus(pool_likelihoods([f[s] for f in flights]))
+            if t.size:
+                extra[s] = t
+        if not extra:
+            break
+        more = evaluate(extra)
+        flights = [
+            {s: merge_curves(f[s], m[s]) if s in m else f[s] for s in sensors}
+            for f, m in zip(flights, more, strict=True)
+        ]
+    return identify_pooled({s: [f[s] for f in flights] for s in sensors}, sigmas), flights
+
+
+#: ``evaluate(taus, extra)``: as :data:`Evaluate`, with the model's tau set to ``taus``
+EvaluateModel = Callable[
+    [Mapping[str, float], Mapping[str, np.ndarray] | None], list[dict[str, TauLikelihood]]
+]
+
+
+def tune_by_likelihood(
+    evaluate: EvaluateModel,
+    prior_taus: Mapping[str, float],
+    sigmas: Mapping[str, float] | None = None,
+    *,
+    k_sd: float = 2.0,
+    bounds: tuple[float, float] = DEFAULT_BOUNDS_S,
+    max_adopt: int = 3,
+) -> tuple[dict[str, Identification], dict[str, float], list[str], list[dict[str, TauLikelihood]]]:
+    """Greedy tuning: adopt the most significant tau, re-identify the others, repeat.
+
+    Each round identifies every sensor by :func:`identify_by_likelihood` under the current
+    taus; among the sensors :func:`~navhealth.identification.tuning.accept` would adopt
+    against their current tau, the one furthest from it (in sd) is adopted. Stops when none
+    is, or after ``max_adopt`` adoptions. Returns the last round's identifications, the final
+    taus, the order of adoption and the last round's per-flight curves.
+    """
+    taus = dict(prior_taus)
+    order: list[str] = []
+    while True:
+        ids, flights = identify_by_likelihood(lambda extra: evaluate(taus, extra), sigmas)
+        if len(order) >= max_adopt:
+            break
+        best, best_z = None, 0.0
+        for s, idn in ids.items():
+            ok, _ = accept(idn, tau_prior_s=taus[s], bounds=bounds, k_sd=k_sd)
+            if ok and idn.alpha is not None and idn.alpha_sd:
+                z = abs(idn.alpha - 1.0 / taus[s]) / idn.alpha_sd
+                if z > best_z:
+                    best, best_z = s, z
+        if best is None:
+            break
+        taus[best] = float(ids[best].tau_s)  # type: ignore[arg-type]
+        order.append(best)
+    return ids, taus, order, flights
 
 
 def identify_pooled(
@@ -205,11 +353,7 @@ def identify_from_likelihood(
         gives an interval unbounded above and quality "poor"; a maximum at its lower end, or
         a curve that never drops by 1.92 on either side, is not identified.
     """
-    u_grid = np.log(curve.taus_s)
-    spline = CubicSpline(u_grid, curve.loglik, bc_type="not-a-knot")
-    u = np.linspace(u_grid[0], u_grid[-1], n_dense)
-    ll = spline(u)
-    j = int(np.argmax(ll))
+    u_grid, spline, u, ll, j = _spline_max(curve, n_dense)
     drop = ll - ll[j] + DROP_95
     lo, hi = _crossing(u, drop, j, -1), _crossing(u, drop, j, +1)
     T, n = curve.T_s, curve.n_records
@@ -233,9 +377,10 @@ def identify_from_likelihood(
         reasons.append(f"maximum at the grid's longest tau {curve.taus_s[-1]:.4g} s")
     if hi is None:
         reasons.append("interval unbounded above (long tau not excluded)")
-    ci = (math.exp(lo), None if hi is None else math.exp(hi))
+    ci_lo, ci_hi = math.exp(lo), None if hi is None else math.exp(hi)
+    ci = (ci_lo, ci_hi)
     n_c = T / tau
-    if hi is not None and not at_edge and (ci[1] - ci[0]) / tau < 1.0 and n_c >= 5:
+    if ci_hi is not None and not at_edge and (ci_hi - ci_lo) / tau < 1.0 and n_c >= 5:
         quality = "good"
     elif hi is not None and not at_edge:
         quality = "fair"

@@ -10,8 +10,10 @@ likelihood uses the nominal innovation variances, as the isolation's does).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
+
+import numpy as np
 
 from navhealth.diagnostics.isolation import innovation_loglik
 from navhealth.estimation import FilterOptions, run_forward
@@ -32,6 +34,7 @@ def flight_tau_likelihoods(
     *,
     options: FilterOptions | None = None,
     factors: Sequence[float] = GRID_FACTORS,
+    taus: Mapping[str, Sequence[float]] | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, TauLikelihood]:
     """Log-likelihood curve over tau of each sensor in ``sensors`` for one flight.
@@ -48,6 +51,9 @@ def flight_tau_likelihoods(
         The analysis' filter settings; prior inflation and covariance keeping are turned off.
     factors : sequence of float
         Grid in factors of the prior tau (must include 1).
+    taus : mapping, optional
+        Instead of the grid: sensor -> tau values (a refinement); the prior is added to each
+        and ``sensors`` is ignored.
     progress : callable, optional
         ``progress(done, total)`` after each filter run.
 
@@ -61,11 +67,17 @@ def flight_tau_likelihoods(
     ValueError
         When a run diverges; the message names the sensor and tau.
     """
+    opts = replace(options or FilterOptions(), adaptive=False, keep_covariance=False)
+    if taus is not None:
+        sensors = list(taus)
     unknown = [s for s in sensors if s not in SENSORS]
     if unknown:
         raise ValueError(f"unknown sensor names {unknown}; expected {SENSORS}")
-    opts = replace(options or FilterOptions(), adaptive=False, keep_covariance=False)
-    grids = {s: tau_grid(model.axis(s).tau_s, factors) for s in sensors}
+    if taus is None:
+        grids = {s: tau_grid(model.axis(s).tau_s, factors) for s in sensors}
+    else:
+        grids = {s: np.unique(np.append(np.asarray(v, float), model.axis(s).tau_s))
+                 for s, v in taus.items()}  # fmt: skip
     total = 1 + sum(int(sum(not math.isclose(t, model.axis(s).tau_s) for t in g))
                     for s, g in grids.items())  # fmt: skip
     done = 0
@@ -84,15 +96,15 @@ def flight_tau_likelihoods(
 
     base = run(model, "the prior model")
     out: dict[str, TauLikelihood] = {}
-    for s, taus in grids.items():
+    for s, grid in grids.items():
         prior = model.axis(s).tau_s
         lls = []
-        for tau in taus:
+        for tau in grid:
             if math.isclose(tau, prior):
                 lls.append(base)
                 continue
             m = model.model_copy(deep=True)
             m.axis(s).tau_s = float(tau)
             lls.append(run(m, f"{s} tau = {tau:.4g} s"))
-        out[s] = flight_curve(taus, lls, tau_prior_s=prior, T_s=log.duration_s)
+        out[s] = flight_curve(grid, lls, tau_prior_s=prior, T_s=log.duration_s)
     return out
