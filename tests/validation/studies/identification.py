@@ -15,8 +15,8 @@ SIGMAS = {"mid-grade": None, "0.5 deg/h": 2.42e-6}
 SENSORS = ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")
 OBS = 0.5  # the cycle's OBSERVABLE_RATIO
 METHODS = ("cycle", "full", "prior_tau", "truth")
-CHECKED = ("cycle",)
-TUNE = "cycle"  # the report's identification tunes the model
+CHECKED = ("cycle",)  # per flight: the report's identification
+POOLED = "likelihood"  # pooled and tuned: `navhealth identify`'s default method
 LAG_CHECK_S = (0.0, 30.0, 60.0, 120.0, 240.0, 360.0)  # lags of the R_e consistency table
 
 
@@ -28,8 +28,9 @@ def _counts(quick: bool) -> tuple[int, int, int, float]:
 def plan(quick: bool) -> dict:
     n, n_pool, n_re, T = _counts(quick)
     cases = 1 if quick else len(SIGMAS)
-    k = cases * (n + 2 * n_re + 3 * n_pool)  # + the likelihood runs (8 filters per flight)
-    return {"flights": k, "flight_s": T, "cpu_s": k * T / 3600 * 4.5 + (0 if quick else 60)}
+    k = cases * (n + 2 * n_re + 2 * n_pool)
+    lik = cases * n_pool * 31 * 0.6  # 31 filter runs per pooled flight for the likelihood
+    return {"flights": k, "flight_s": T, "cpu_s": k * T / 3600 * 4.5 + lik + (0 if quick else 60)}
 
 
 def models(sigma: float | None) -> tuple[dict, dict]:
@@ -117,54 +118,22 @@ def _beta_stats(js: dict, sm) -> dict:
     }
 
 
-LIK_TAUS = (200.0, 300.0, 500.0, 700.0, 1000.0, 1500.0, 2000.0, 4000.0)
-
-
-def _loglik(seed: int, T: float, sigma: float | None) -> list[float]:
-    """Innovation log-likelihood of one flight for each gyro-x tau in ``LIK_TAUS``.
-
-    What the data say about tau, independently of the ACF route: the forward filter's
-    Gaussian log-likelihood -1/2 sum(ln alpha + nu^2 / alpha) over every channel update, with
-    the prior model except gyro x's tau (prior inflation off, so every run is the same
-    model-based filter).
-    """
-    from navhealth.estimation import FilterOptions, run_forward
+def _curves(
+    seed: int, T: float, sigma: float | None, extra: dict | None = None, taus: dict | None = None
+) -> dict:
+    """One flight's innovation log-likelihood curves over each sensor's tau, as
+    ``navhealth identify`` computes them (`identification.refilter.flight_tau_likelihoods`:
+    the prior model re-filtered with each sensor's tau on the grid of 0.25x..8x the prior, or
+    at the refinement points ``extra``), with the prior's tau replaced by ``taus``."""
+    from navhealth.identification.refilter import flight_tau_likelihoods
     from navhealth.sensor_model import parse_model
     from navhealth.simulation import simulate_flight
 
     tm, pm = (parse_model(m) for m in models(sigma))
+    for s, tau in (taus or {}).items():
+        pm.axis(s).tau_s = tau
     log = simulate_flight(duration_s=T, seed=seed, true_model=tm)
-    out = []
-    for tau in LIK_TAUS:
-        pm.gyro.x.tau_s = tau
-        rec = run_forward(log, pm, FilterOptions(adaptive=False))
-        a, b = rec.alpha.astype(float), rec.beta.astype(float)
-        ok = np.isfinite(a) & np.isfinite(b) & (rec.used > 0)
-        out.append(-0.5 * float(np.sum(np.log(a[ok]) + b[ok])))
-    return out
-
-
-def _profile(total: np.ndarray) -> tuple[float, tuple[float | None, float | None]]:
-    """Maximum-likelihood tau (parabola in ln tau through the best grid point and its
-    neighbours) and the 95 % profile interval (drop of 1.92, linear in ln tau on the grid)."""
-    u = np.log(np.asarray(LIK_TAUS))
-    j = int(np.argmax(total))
-    if 0 < j < len(u) - 1:
-        c = np.polyfit(u[j - 1 : j + 2], total[j - 1 : j + 2], 2)
-        u_hat = -c[1] / (2 * c[0]) if c[0] < 0 else u[j]
-    else:
-        u_hat = u[j]
-    drop = total - total.max() + 1.92  # > 0 inside the interval
-    ends: list[float | None] = []
-    for side in (range(j, 0, -1), range(j, len(u) - 1)):
-        end = None
-        for i in side:
-            k = i - 1 if side.step == -1 else i + 1
-            if drop[k] <= 0:
-                end = float(np.exp(u[i] + (u[k] - u[i]) * drop[i] / (drop[i] - drop[k])))
-                break
-        ends.append(end)
-    return float(np.exp(u_hat)), (ends[0], ends[1])
+    return {s: c.to_json() for s, c in flight_tau_likelihoods(log, pm, taus=extra).items()}
 
 
 def _rerun(seed: int, T: float, sigma: float | None, model: dict) -> dict:
@@ -263,6 +232,38 @@ def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[li
                          idn.tau_s / true_tau - 1.0,
                          (idn.alpha_sd or 0) / idn.alpha if idn.alpha else None,
                          idn.quality))  # fmt: skip
+    # pooled by the innovation likelihood over each sensor's tau (navhealth identify)
+    from navhealth.identification import (
+        TauLikelihood,
+        identify_from_likelihood,
+        tune_by_likelihood,
+    )
+
+    passes = []
+    prior_taus = {s: prior.axis(s).tau_s for s in SENSORS}
+
+    def evaluate(taus, extra):  # noqa: ANN001, ANN202 - one pass over the pooled flights
+        ex = None if extra is None else {s: [float(v) for v in t] for s, t in extra.items()}
+        changed = {s: t for s, t in taus.items() if t != prior_taus[s]}
+        passes.append((changed, sorted(ex or {})))
+        out = ctx.map(_curves, [(seed0 + i, T, sigma, ex, changed) for i in range(n_pool)],
+                      f"likelihood {label}" + ("" if ex is None else " (refinement)"))  # fmt: skip
+        return [{s: TauLikelihood.from_json(c) for s, c in o.items()} for o in out]
+
+    sigmas = {s: prior.axis(s).bias_sigma for s in SENSORS}
+    lik, _, order, curves = tune_by_likelihood(evaluate, prior_taus, sigmas)
+    # the same curves one flight at a time: is the reported interval honest?
+    per = [identify_from_likelihood(c["gyro_x"]) for c in curves]
+    per_ok = [i for i in per if i.identified]
+    per_cov = sum(_covers(i.to_json(), TAU_TRUE) for i in per_ok)
+    for s in SENSORS:
+        idn = pooled[(POOLED, s)] = lik[s]
+        true_tau = TAU_TRUE if s == "gyro_x" else TAU_PRIOR
+        if idn.tau_s is None:
+            prow.append((POOLED, s, true_tau, None, "–", None, None, idn.reason))
+            continue
+        prow.append((POOLED, s, true_tau, idn.tau_s, _fmt_ci(idn), idn.tau_s / true_tau - 1.0,
+                     idn.alpha_sd / idn.alpha, idn.quality))  # fmt: skip
     T_pool = n_pool * T
     bound = math.sqrt(2 * TAU_TRUE / T_pool)
     lines += [
@@ -271,6 +272,25 @@ def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[li
         "",
         table(["input", "sensor", "true tau [s]", "pooled tau [s]", "95 % interval [s]",
                "tau/true - 1", "reported rel. sd(alpha)", "quality / reason"], prow),
+        "",
+        "*likelihood* = `navhealth identify`'s default: each flight re-filtered with the "
+        "sensor's tau at 0.25, 0.5, 1, 2, 4, 8 x the prior (the rest of the model, sigma "
+        "included, held; prior inflation off), the innovation log-likelihoods summed over "
+        "the flights, a cubic spline in ln tau, the maximum and the 95 % interval where the "
+        "pooled curve is within 1.92 of it (Wilks); sd(alpha) from the curvature. The ACF rows "
+        "pool the per-flight ACF records (`identification.pool`). Passes over the pooled "
+        "flights (`tune_by_likelihood`: adopt the most significant tau, re-identify the "
+        "others under it): "
+        + "; ".join(
+            ("grid" if not ex else "refinement of " + ", ".join(ex))
+            + (" with " + ", ".join(f"{k} = {v:.0f} s" for k, v in ch.items()) if ch else "")
+            for ch, ex in passes
+        )
+        + f". Adopted in order: {', '.join(order) or 'none'}.",
+        "",
+        f"The likelihood one flight at a time (gyro x): identified in {len(per_ok)}/{n_pool} "
+        f"flights (the others' curves are flat or still rising at a grid end), and the 95 % "
+        f"interval of those covers 1000 s in {per_cov}/{len(per_ok)}.",
         "",
     ]  # fmt: skip
     # Monte-Carlo check of the smoother's error lag covariance against the actual errors
@@ -305,7 +325,7 @@ def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[li
               lrow),
         "",
     ]  # fmt: skip
-    for meth in CHECKED:
+    for meth in (POOLED,):
         g = pooled[(meth, "gyro_x")]
         rel = None if g is None or g.tau_s is None else g.tau_s / TAU_TRUE - 1
         got = (
@@ -318,16 +338,18 @@ def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[li
     # tuning with the proposed (tail) pooled identification
     from navhealth.identification import accept
 
-    idents = {s: pooled[(TUNE, s)] for s in SENSORS if pooled[(TUNE, s)] is not None}
-    tuned, dec = tune_model(prior, idents, flights=[f"SIM-{seed0 + i}" for i in range(n_pool)])
+    idents = {s: pooled[(POOLED, s)] for s in SENSORS if pooled[(POOLED, s)] is not None}
+    # as navhealth identify --method likelihood: sigma is held, only tau can be adopted
+    tuned, dec = tune_model(prior, idents, flights=[f"SIM-{seed0 + i}" for i in range(n_pool)],
+                            adopt_sigma=False)  # fmt: skip
     others_ok = []
     for s in SENSORS:
         if s == "gyro_x":
             continue
-        for meth in CHECKED:
+        for meth in (POOLED,):
             idn = pooled[(meth, s)]
             if idn is None:
-                others_ok.append((meth, s, True, "no ACF"))
+                others_ok.append((meth, s, True, "no estimate"))
                 continue
             adopted, why = accept(idn, tau_prior_s=TAU_PRIOR)
             cov = (
@@ -336,40 +358,29 @@ def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[li
                 and (idn.tau_ci_s[1] is None or TAU_PRIOR <= idn.tau_ci_s[1])
             )
             others_ok.append((meth, s, (not adopted) or cov, why))
-    for meth in CHECKED:
+    for meth in (POOLED,):
         bad = [f"{s} ({w})" for m, s, ok, w in others_ok if m == meth and not ok]
         checks.append(Check(f"[{label}] every other axis (true = model = 300 s) either not "
                             f"adopted or its pooled interval covers 300 s ({meth})", not bad,
                             "; ".join(bad) or "all five axes"))  # fmt: skip
     lines += [
-        f"Tuning (`tune_model`, k_sd = 2) from the pooled *{TUNE}* identifications: "
+        f"Tuning (`tune_model`, k_sd = 2, sigma held) from the pooled *{POOLED}* "
+        "identifications: "
         + ", ".join(
             f"{s}: {'adopted' if e['adopted'] else 'kept'} (tau {tuned.axis(s).tau_s:.0f} s)"
             for s, e in dec.items()
         ),
         "",
     ]
-    # what the data hold about gyro x's tau: the innovation likelihood over the pooled flights
-    lik = np.array(ctx.map(_loglik, [(seed0 + i, T, sigma) for i in range(n_pool)],
-                           f"likelihood {label}"))  # fmt: skip
-    total = lik.sum(axis=0)
-    tau_ml, (lo, hi) = _profile(total)
+    gc = TauLikelihood.from_json(lik["gyro_x"].likelihood)  # pooled, refinement nodes included
     lines += [
-        f"What the data hold about gyro x's tau, independently of the ACF route: the forward "
-        f"filter's innovation log-likelihood summed over the same {n_pool} flights, with the "
-        "prior model except gyro x's tau (prior inflation off). Drop from the maximum per "
-        "tau:",
+        f"The pooled likelihood curve of gyro x ({n_pool} flights), drop from its largest "
+        "grid value:",
         "",
-        table(
-            ["tau [s]", *[f"{v:.0f}" for v in LIK_TAUS]],
-            [("log-likelihood - max", *[f"{v:.2f}" for v in total - total.max()])],
-        ),
+        table(["tau [s]", *[f"{v:.0f}" for v in gc.taus_s]],
+              [("log-likelihood - max", *[f"{v:.2f}" for v in gc.loglik - gc.loglik.max()])]),
         "",
-        f"Profile maximum {tau_ml:.0f} s, 95 % profile interval "
-        f"[{'–' if lo is None else f'{lo:.0f}'}, {'–' if hi is None else f'{hi:.0f}'}] s "
-        "(drop of 1.92; '–' where the grid ends first).",
-        "",
-    ]
+    ]  # fmt: skip
     # re-run with the tuned model vs the prior model, same seeds
     re_seeds = [seed0 + n + 100 + i for i in range(n_re)]
     tdict = tuned.to_dict()
@@ -465,9 +476,11 @@ def run(ctx: Context) -> Section:
         "error, so where gyro x is weakly observable (mid-grade) the fit reads back mostly the "
         "prior, and with an interval that covers it, nothing is adopted that tuning could "
         "iterate on. The fit leaves out the short lags, where that misfit sits, which is "
-        "enough at 0.5 deg/h. The innovation likelihood on the same flights (tables above) "
-        "finds gyro x's tau at both sigmas: the data hold the information, and the ACF of the "
-        "smoothed estimate does not extract it at mid-grade. "
+        "enough at 0.5 deg/h. The innovation likelihood on the same flights finds gyro x's tau "
+        "at both sigmas: the data hold the information, and the ACF of the smoothed estimate "
+        "does not extract it at mid-grade. So the pooled identification and the tuning "
+        "(`navhealth identify`) use the likelihood, 31 filter runs per flight, and the report's "
+        "per-flight identification (inside the 2 s cycle) stays the corrected ACF. "
         "Point estimates are median-unbiased (inside their intervals). The *truth* rows show "
         "what the estimator achieves on the process itself."
     )
