@@ -4,6 +4,10 @@ Run ``python tests/benchmarks/bench_identification.py``. Cases: a one-hour recor
 (decimated inside to 6 s for tau_prior = 300 s), a one-hour record at 1 s, and a pool of 30
 one-hour flights. Baseline measured in the same run: a naive percentile bootstrap that calls
 ``scipy.optimize.curve_fit`` on every one of the B = 200 replicates' ACFs.
+
+Also the first pass of ``navhealth identify``'s likelihood route on a 1 h flight (every
+sensor's tau grid, 31 forward runs), against one forward run of the same flight measured in the
+same run: its cost should be the runs themselves (ratio to 31 runs about 1).
 """
 
 from __future__ import annotations
@@ -51,6 +55,29 @@ def _curve_fit_bootstrap(y: np.ndarray, dt: float) -> None:
         curve_fit(f, t, rb, p0=p)
 
 
+def _likelihood() -> None:
+    from navhealth.estimation import FilterOptions, run_forward
+    from navhealth.identification.refilter import flight_tau_likelihoods
+    from navhealth.sensor_model import default_model
+    from navhealth.simulation import simulate_flight
+
+    model = default_model()
+    log = simulate_flight(duration_s=3600.0, seed=7)
+    opts = FilterOptions(adaptive=False)
+    run_forward(log, model, opts)  # warm-up (numba caches)
+    tf = _best(lambda: run_forward(log, model, opts), repeat=3)
+    runs = []
+    t0 = time.perf_counter()
+    flight_tau_likelihoods(log, model, progress=lambda done, total: runs.append(total))
+    tl = time.perf_counter() - t0
+    n = runs[-1]
+    print(f"\n{'identify --method likelihood, 1 h flight':44s} {'measured':>10s} "
+          f"{'baseline':>10s} {'ratio':>8s}")  # fmt: skip
+    print(f"{f'first pass: {n} forward runs, all sensors':44s} {tl:9.2f}s "
+          f"{n * tf:9.2f}s {tl / (n * tf):8.2f}")  # fmt: skip
+    print(f"{'baseline: one forward run (x runs)':44s} {tf:9.2f}s")
+
+
 def main() -> None:
     rng = np.random.default_rng(1)
     y10 = simulate_gauss_markov(36_000, 0.1, 1000.0, 4.8e-7, rng=rng)[0]
@@ -71,6 +98,7 @@ def main() -> None:
           f"{TARGET_1S_S * 1e3:6.0f}ms {tb / t1:12.1f}x")  # fmt: skip
     print(f"{'pool of 30 one-hour flights, same':44s} {tp * 1e3:8.1f}ms {'-':>8s} {'-':>13s}")
     print(f"{'baseline: curve_fit on each of B=200 (1 pt)':44s} {tb * 1e3:8.1f}ms")
+    _likelihood()
 
 
 if __name__ == "__main__":

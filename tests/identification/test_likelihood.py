@@ -24,7 +24,7 @@ from navhealth.identification import (
     tau_grid,
     tune_by_likelihood,
 )
-from navhealth.identification.likelihood import DROP_95
+from navhealth.identification.likelihood import DROP_95, MODEL_SD_LN_TAU
 
 
 def _quadratic_curve(tau0: float, sd_u: float, prior: float, T: float = 3600.0):
@@ -37,7 +37,7 @@ def test_quadratic_in_ln_tau_gives_its_maximum_and_wilks_interval():
     # a cubic spline reproduces a quadratic exactly: the only error is the dense search grid
     tau0, sd_u = 830.0, 0.21
     curve = _quadratic_curve(tau0, sd_u, prior=300.0, T=36000.0)
-    idn = identify_from_likelihood(curve, sigma=1e-5)
+    idn = identify_from_likelihood(curve, sigma=1e-5, model_sd=0.0)
     z = math.sqrt(2 * DROP_95)  # 1.95996...
     assert z == pytest.approx(1.959964, abs=1e-6)
     assert idn.tau_s == pytest.approx(tau0, rel=1e-3)
@@ -49,6 +49,21 @@ def test_quadratic_in_ln_tau_gives_its_maximum_and_wilks_interval():
     assert idn.likelihood["taus_s"][2] == 300.0
     ok, why = accept(idn, tau_prior_s=300.0)
     assert ok, why  # 300 s is ln(830/300)/0.21 = 4.8 sd away
+    # the default adds the approximation floor in quadrature, at both ends
+    wide = identify_from_likelihood(curve)
+    sd_tot = math.hypot(sd_u, MODEL_SD_LN_TAU)
+    assert wide.tau_s == idn.tau_s and wide.alpha_sd == pytest.approx(sd_tot / tau0, rel=1e-2)
+    assert wide.tau_ci_s[0] == pytest.approx(tau0 * math.exp(-z * sd_tot), rel=1e-3)
+    assert wide.tau_ci_s[1] == pytest.approx(tau0 * math.exp(z * sd_tot), rel=1e-3)
+
+
+def test_a_small_sharp_departure_stays_within_the_floor():
+    # 30 h of an accelerometer: sd 0.043, tau 14 % low; 3.6 Wilks sd but not adopted
+    curve = _quadratic_curve(258.0, 0.043, prior=300.0, T=108000.0)
+    assert accept(identify_from_likelihood(curve, model_sd=0.0), tau_prior_s=300.0)[0]
+    idn = identify_from_likelihood(curve)
+    assert not accept(idn, tau_prior_s=300.0)[0]
+    assert idn.tau_ci_s[0] < 300.0 < idn.tau_ci_s[1]
 
 
 def test_prior_inside_the_interval_is_kept():
@@ -140,7 +155,7 @@ def test_wilks_interval_covers_the_truth_at_its_nominal_rate():
             y = b + math.sqrt(r) * rng.standard_normal(n)
             ll = [f(y) for f in logliks]
             curves.append(flight_curve(taus, ll, tau_prior_s=prior, T_s=float(n)))
-        idn = identify_from_likelihood(pool_likelihoods(curves))
+        idn = identify_from_likelihood(pool_likelihoods(curves), model_sd=0.0)
         assert idn.identified
         lo, hi = idn.tau_ci_s
         covered += lo <= tau and (hi is None or tau <= hi)
@@ -170,9 +185,9 @@ def test_refinement_places_a_sharp_maximum_the_coarse_grid_cannot():
         return [{"accel_x": flight_curve(taus, _scale_loglik(np.log(taus), u0, n),
                                          tau_prior_s=prior, T_s=3600.0)}]  # fmt: skip
 
-    coarse = identify_from_likelihood(evaluate(None)[0]["accel_x"])
+    coarse = identify_from_likelihood(evaluate(None)[0]["accel_x"], model_sd=0.0)
     assert refinement_taus(evaluate(None)[0]["accel_x"]).size >= 4
-    ids, flights = identify_by_likelihood(evaluate)
+    ids, flights = identify_by_likelihood(evaluate, model_sd=0.0)
     fine = ids["accel_x"]
     assert flights[0]["accel_x"].taus_s.size > 6
     # the exact maximum and Wilks interval of the scale log-likelihood

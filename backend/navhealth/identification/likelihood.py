@@ -53,6 +53,11 @@ GRID_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
 #: chi2_1(0.95) / 2: the log-likelihood drop at the ends of the 95 % interval
 DROP_95 = 1.9207294103470994
 METHOD = "innovation-likelihood+wilks"
+#: sd of ln tau added in quadrature to the likelihood's own: the filter's innovation likelihood
+#: is an EKF approximation, and on correctly modelled accelerometers (true = prior = 300 s)
+#: 30 pooled flight-hours put tau 2-14 % low (ln tau off by up to 0.153, 3.6 of the Wilks
+#: sd; docs/validation.md), so the interval and the adoption rule carry this floor
+MODEL_SD_LN_TAU = 0.1
 #: refinement nodes around a coarse maximum, in its sd of ln tau
 REFINE_STEPS = (-2.0, -1.0, 0.0, 1.0, 2.0)
 #: refine while the nodes bracketing the maximum are more than this many sd apart
@@ -234,12 +239,14 @@ def identify_by_likelihood(
     sigmas: Mapping[str, float] | None = None,
     *,
     max_refine: int = 2,
+    model_sd: float = MODEL_SD_LN_TAU,
 ) -> tuple[dict[str, Identification], list[dict[str, TauLikelihood]]]:
     """Pooled identification of every sensor's tau from the flights ``evaluate`` runs.
 
     The flights are evaluated on the coarse grid, pooled, and re-evaluated at
     :func:`refinement_taus` of each pooled curve (at most ``max_refine`` times) before the
-    final identification. Returns the identifications and each flight's final curves.
+    final identification (``model_sd`` as for :func:`identify_from_likelihood`). Returns the
+    identifications and each flight's final curves.
     """
     flights = evaluate(None)
     if not flights:
@@ -258,7 +265,8 @@ def identify_by_likelihood(
             {s: merge_curves(f[s], m[s]) if s in m else f[s] for s in sensors}
             for f, m in zip(flights, more, strict=True)
         ]
-    return identify_pooled({s: [f[s] for f in flights] for s in sensors}, sigmas), flights
+    curves = {s: [f[s] for f in flights] for s in sensors}
+    return identify_pooled(curves, sigmas, model_sd=model_sd), flights
 
 
 #: ``evaluate(taus, extra)``: as :data:`Evaluate`, with the model's tau set to ``taus``
@@ -275,6 +283,7 @@ def tune_by_likelihood(
     k_sd: float = 2.0,
     bounds: tuple[float, float] = DEFAULT_BOUNDS_S,
     max_adopt: int = 3,
+    model_sd: float = MODEL_SD_LN_TAU,
 ) -> tuple[dict[str, Identification], dict[str, float], list[str], list[dict[str, TauLikelihood]]]:
     """Greedy tuning: adopt the most significant tau, re-identify the others, repeat.
 
@@ -287,7 +296,9 @@ def tune_by_likelihood(
     taus = dict(prior_taus)
     order: list[str] = []
     while True:
-        ids, flights = identify_by_likelihood(lambda extra: evaluate(taus, extra), sigmas)
+        ids, flights = identify_by_likelihood(
+            lambda extra: evaluate(taus, extra), sigmas, model_sd=model_sd
+        )
         if len(order) >= max_adopt:
             break
         best, best_z = None, 0.0
@@ -305,7 +316,10 @@ def tune_by_likelihood(
 
 
 def identify_pooled(
-    curves: Mapping[str, Sequence[TauLikelihood]], sigmas: Mapping[str, float] | None = None
+    curves: Mapping[str, Sequence[TauLikelihood]],
+    sigmas: Mapping[str, float] | None = None,
+    *,
+    model_sd: float = MODEL_SD_LN_TAU,
 ) -> dict[str, Identification]:
     """Pool each sensor's flight curves and identify its tau (``navhealth identify``).
 
@@ -314,7 +328,7 @@ def identify_pooled(
     """
     sig = sigmas or {}
     return {
-        s: identify_from_likelihood(pool_likelihoods(cs), sigma=sig.get(s))
+        s: identify_from_likelihood(pool_likelihoods(cs), sigma=sig.get(s), model_sd=model_sd)
         for s, cs in curves.items()
         if cs
     }
@@ -332,7 +346,11 @@ def _crossing(u: np.ndarray, drop: np.ndarray, j: int, step: int) -> float | Non
 
 
 def identify_from_likelihood(
-    curve: TauLikelihood, *, sigma: float | None = None, n_dense: int = 4001
+    curve: TauLikelihood,
+    *,
+    sigma: float | None = None,
+    model_sd: float = MODEL_SD_LN_TAU,
+    n_dense: int = 4001,
 ) -> Identification:
     """Maximum-likelihood tau and its 95 % likelihood interval from a (pooled) curve.
 
@@ -342,6 +360,11 @@ def identify_from_likelihood(
         From :func:`flight_curve` or :func:`pool_likelihoods`.
     sigma : float, optional
         The steady-state sigma the curve was computed with (held, reported as is).
+    model_sd : float
+        Floor on the sd of ln tau for the likelihood's own approximation error
+        (:data:`MODEL_SD_LN_TAU`); both ends of the Wilks interval move out by
+        ``1.96 (sqrt(sd^2 + model_sd^2) - sd)`` and ``alpha_sd`` uses the combined sd. 0 gives
+        the plain Wilks interval.
     n_dense : int
         Points of the dense ``ln tau`` grid the spline is searched on.
 
@@ -349,9 +372,9 @@ def identify_from_likelihood(
     -------
     Identification
         ``method = "innovation-likelihood+wilks"``; ``alpha_sd`` from the curvature at the
-        maximum (delta method, ``alpha * sd(ln tau)``). A maximum at the grid's upper end
-        gives an interval unbounded above and quality "poor"; a maximum at its lower end, or
-        a curve that never drops by 1.92 on either side, is not identified.
+        maximum (delta method, ``alpha * sd(ln tau)``, with the floor). A maximum at the
+        grid's upper end gives an interval unbounded above and quality "poor"; a maximum at
+        its lower end, or a curve that never drops by 1.92 on either side, is not identified.
     """
     u_grid, spline, u, ll, j = _spline_max(curve, n_dense)
     drop = ll - ll[j] + DROP_95
@@ -371,6 +394,11 @@ def identify_from_likelihood(
         sd_u = 1.0 / math.sqrt(curv)
     else:  # flat-topped: the interval's half-width in sd units
         sd_u = ((hi if hi is not None else u_grid[-1]) - lo) / (2 * 1.959964)
+    if model_sd < 0:
+        raise ValueError(f"model_sd must be >= 0, got {model_sd}")
+    sd_tot = math.hypot(sd_u, model_sd)
+    widen = 1.959964 * (sd_tot - sd_u)
+    lo, hi = lo - widen, None if hi is None else hi + widen
     reasons = []
     at_edge = j == u.size - 1
     if at_edge:
@@ -391,7 +419,7 @@ def identify_from_likelihood(
         sigma=sigma,
         alpha=1.0 / tau,
         tau_ci_s=ci,
-        alpha_sd=sd_u / tau,
+        alpha_sd=sd_tot / tau,
         T_s=T,
         n_records=n,
         lags_used=0,
