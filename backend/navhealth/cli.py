@@ -251,28 +251,21 @@ def _identify_by_likelihood(args: argparse.Namespace, prior, versions: dict):  #
     from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import get_context
 
-    from navhealth.identification import (
-        Identification,
-        TauLikelihood,
-        tune_by_likelihood,
-        tune_model,
-    )
-    from navhealth.identification.likelihood import METHOD
+    from navhealth.identification import TauLikelihood, tune_by_likelihood, tune_model
+    from navhealth.identification.likelihood import GRID_FACTORS, not_identified
     from navhealth.sensor_model import SENSORS
 
     t0 = time.perf_counter()
     jobs = max(1, min(args.jobs, len(args.logs)))
     _progress(
         f"identify: {len(args.logs)} flight(s), each analysed and then re-filtered "
-        f"{1 + 5 * len(SENSORS)} times (tau grid per sensor), {jobs} process(es)"
+        f"{1 + (len(GRID_FACTORS) - 1) * len(SENSORS)} times (tau grid per sensor), "
+        f"{jobs} process(es)"
     )
     pool = ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) if jobs > 1 else None
 
     def run_pass(paths: list[str], taus: dict, extra: dict | None, analyse: bool) -> list:
-        data = prior.to_dict()
-        for s, tau in taus.items():
-            kind, ax = s.split("_")
-            data[kind][ax]["tau_s"] = tau
+        data = prior.with_taus(taus).to_dict()
         changed = [f"{s} {tau:.0f} s" for s, tau in taus.items() if tau != prior_taus[s]]
         what = ("first pass" if analyse else "grid") if extra is None else "refinement"
         what += f" ({', '.join(changed)})" if changed else ""
@@ -312,8 +305,7 @@ def _identify_by_likelihood(args: argparse.Namespace, prior, versions: dict):  #
                       + ", ".join(order))  # fmt: skip
         else:  # still a complete model, with the reason in its identified block
             why = "every flight has a failed unit: no healthy flight to identify on"
-            none = Identification(None, None, None, None, None, 0.0, 0, 0, "none", why, METHOD)
-            ids = dict.fromkeys(SENSORS, none)
+            ids = dict.fromkeys(SENSORS, not_identified(why))
     except ValueError as exc:
         raise CliError(str(exc)) from None
     finally:
@@ -337,10 +329,10 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from navhealth.identification import AcfEstimate, iterate_tuning, pool
     from navhealth.sensor_model import SENSORS
 
-    units = {}
-    for p in args.logs:  # read each once for its unit; the flights are processed later
-        m = _read_log(p).manifest
-        units.setdefault(m.imu_serial or f"tail {m.tail}", p)
+    # the ACF route keeps the logs for its iterations; the likelihood's workers read their own
+    logs = [_read_log(p) for p in args.logs] if args.method == "acf" else []
+    manifests = [lg.manifest for lg in logs] or [_read_log(p).manifest for p in args.logs]
+    units = {m.imu_serial or f"tail {m.tail}" for m in manifests}
     if len(units) > 1:
         raise CliError(
             "the logs come from different IMU units (" + ", ".join(sorted(units)) + "); "
@@ -353,8 +345,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     if args.method == "likelihood":
         tuned, how = _identify_by_likelihood(args, prior, versions)
     else:
-        logs = [_read_log(p) for p in args.logs]
-        flights = [lg.manifest.flight_id for lg in logs]
+        flights = [m.flight_id for m in manifests]
 
         def run(model):  # noqa: ANN001, ANN202
             acfs: dict[str, list] = {s: [] for s in SENSORS}

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +81,13 @@ class SensorModel(BaseModel):
         kind, ax = sensor.split("_")
         triad = self.accel if kind == "accel" else self.gyro
         return getattr(triad, ax)
+
+    def with_taus(self, taus: Mapping[str, float]) -> SensorModel:
+        """A copy with the named sensors' ``tau_s`` replaced (``{"gyro_x": 1000.0}``)."""
+        new = self.model_copy(deep=True)
+        for sensor, tau in taus.items():
+            new.axis(sensor).tau_s = float(tau)
+        return new
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict with the contract's key names."""

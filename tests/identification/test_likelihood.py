@@ -58,7 +58,7 @@ def test_quadratic_in_ln_tau_gives_its_maximum_and_wilks_interval():
 
 
 def test_a_small_sharp_departure_stays_within_the_floor():
-    # 30 h of an accelerometer: sd 0.043, tau 14 % low; 3.6 Wilks sd but not adopted
+    # 30 h of an accelerometer: sd 0.043, tau 14 % low; 3.5 Wilks sd but not adopted
     curve = _quadratic_curve(258.0, 0.043, prior=300.0, T=108000.0)
     assert accept(identify_from_likelihood(curve, model_sd=0.0), tau_prior_s=300.0)[0]
     idn = identify_from_likelihood(curve)
@@ -214,8 +214,8 @@ def test_merge_takes_the_union_and_refuses_other_flights():
 
 
 def test_greedy_tuning_adopts_the_cause_and_re_identifies_the_coupled_axis():
-    """A toy of the paper's case: gyro x is 1000 s against a 300 s prior; accel y's own tau
-    is right (300 s), but its slice is pulled to 380 s while gyro x is mis-modelled. Adopting
+    """A toy of coupling: gyro x is 1000 s against a 300 s prior; accel y's own tau is
+    right (300 s), but its slice is pulled to 380 s while gyro x is mis-modelled. Adopting
     both at once would retune accel y; one at a time, accel y is re-identified under the
     adopted gyro x and kept."""
     prior = {"gyro_x": 300.0, "accel_y": 300.0}

@@ -26,24 +26,25 @@ nodes that far down the curve cannot place the maximum; :func:`identify_by_likel
 re-filters the pooled flights at a few more tau around the coarse maximum
 (:func:`refinement_taus`) until the nodes bracket it within about one sd.
 
-Each curve is a slice: the other sensors sit at their model values. A coupled sensor's curve
-is pulled by a wrong tau elsewhere (in the paper's case accel_y, coupled to gyro x through
-the tilt, came out 2.2-2.4 sd from its correct prior while gyro x was still at 300 s), so
-:func:`tune_by_likelihood` adopts one sensor at a time, the most significant, and
-re-identifies the rest under the updated model (ALGORITHMS 6.2 step 9, iterated).
+Each curve is a slice: the other sensors sit at their model values, so a coupled sensor's
+curve can be pulled by a wrong tau elsewhere; :func:`tune_by_likelihood` adopts one sensor at
+a time, the most significant, and re-identifies the rest under the updated model
+(ALGORITHMS 6.2 step 9, iterated). In the paper's case that alone did not keep accel_y: it
+stayed 3.0-3.1 sd off under the adopted gyro x, which is the approximation bias that
+:data:`MODEL_SD_LN_TAU` allows for.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from navhealth.identification.gauss_markov import Identification
+from navhealth.identification.gauss_markov import Z95, Identification, _none
 from navhealth.identification.tuning import DEFAULT_BOUNDS_S, accept
 
 SCHEMA = "navhealth.tau-likelihood/1"
@@ -51,11 +52,11 @@ SCHEMA = "navhealth.tau-likelihood/1"
 #: (5 extra filter runs per sensor and flight) and spans a prior 4x too long to 8x too short
 GRID_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
 #: chi2_1(0.95) / 2: the log-likelihood drop at the ends of the 95 % interval
-DROP_95 = 1.9207294103470994
+DROP_95 = Z95**2 / 2
 METHOD = "innovation-likelihood+wilks"
 #: sd of ln tau added in quadrature to the likelihood's own: the filter's innovation likelihood
 #: is an EKF approximation, and on correctly modelled accelerometers (true = prior = 300 s)
-#: 30 pooled flight-hours put tau 2-14 % low (ln tau off by up to 0.153, 3.6 of the Wilks
+#: 30 pooled flight-hours put tau 2-14 % low (ln tau off by up to 0.153, 3.3 of the Wilks
 #: sd; docs/validation.md), so the interval and the adoption rule carry this floor
 MODEL_SD_LN_TAU = 0.1
 #: refinement nodes around a coarse maximum, in its sd of ln tau
@@ -382,9 +383,9 @@ def identify_from_likelihood(
     T, n = curve.T_s, curve.n_records
     span = f"[{curve.taus_s[0]:.4g}, {curve.taus_s[-1]:.4g}] s"
     if lo is None and hi is None:
-        return _not_identified(f"the likelihood is flat over tau in {span}", curve)
+        return not_identified(f"the likelihood is flat over tau in {span}", curve)
     if j == 0 or lo is None:
-        return _not_identified(
+        return not_identified(
             f"the likelihood still rises towards the shortest tau of the grid {span}", curve
         )
     u_hat = float(u[j])
@@ -393,11 +394,11 @@ def identify_from_likelihood(
     if curv > 0:
         sd_u = 1.0 / math.sqrt(curv)
     else:  # flat-topped: the interval's half-width in sd units
-        sd_u = ((hi if hi is not None else u_grid[-1]) - lo) / (2 * 1.959964)
+        sd_u = ((hi if hi is not None else u_grid[-1]) - lo) / (2 * Z95)
     if model_sd < 0:
         raise ValueError(f"model_sd must be >= 0, got {model_sd}")
     sd_tot = math.hypot(sd_u, model_sd)
-    widen = 1.959964 * (sd_tot - sd_u)
+    widen = Z95 * (sd_tot - sd_u)
     lo, hi = lo - widen, None if hi is None else hi + widen
     reasons = []
     at_edge = j == u.size - 1
@@ -430,8 +431,8 @@ def identify_from_likelihood(
     )
 
 
-def _not_identified(reason: str, curve: TauLikelihood) -> Identification:
-    return Identification(
-        None, None, None, None, None, curve.T_s, curve.n_records, 0, "none", reason, METHOD,
-        likelihood=curve.to_json(),
-    )  # fmt: skip
+def not_identified(reason: str, curve: TauLikelihood | None = None) -> Identification:
+    """A likelihood identification that found nothing, with the curve behind it if any."""
+    if curve is None:
+        return _none(reason, 0.0, 0, METHOD)
+    return replace(_none(reason, curve.T_s, curve.n_records, METHOD), likelihood=curve.to_json())

@@ -103,8 +103,6 @@ def flight_tau_likelihoods(
             if math.isclose(tau, prior):
                 lls.append(base)
                 continue
-            m = model.model_copy(deep=True)
-            m.axis(s).tau_s = float(tau)
-            lls.append(run(m, f"{s} tau = {tau:.4g} s"))
+            lls.append(run(model.with_taus({s: tau}), f"{s} tau = {tau:.4g} s"))
         out[s] = flight_curve(grid, lls, tau_prior_s=prior, T_s=log.duration_s)
     return out

@@ -130,8 +130,7 @@ def _curves(
     from navhealth.simulation import simulate_flight
 
     tm, pm = (parse_model(m) for m in models(sigma))
-    for s, tau in (taus or {}).items():
-        pm.axis(s).tau_s = tau
+    pm = pm.with_taus(taus or {})
     log = simulate_flight(duration_s=T, seed=seed, true_model=tm)
     return {s: c.to_json() for s, c in flight_tau_likelihoods(log, pm, taus=extra).items()}
 
@@ -279,7 +278,7 @@ def _case(ctx: Context, label: str, sigma: float | None, seed0: int) -> tuple[li
         "the flights, a cubic spline in ln tau, the maximum and the 95 % interval where the "
         "pooled curve is within 1.92 of it (Wilks), widened at both ends for an approximation "
         "floor of 0.1 in sd(ln tau) added in quadrature (`likelihood.MODEL_SD_LN_TAU`: without "
-        "it, 30 h put the correctly modelled accel y at 257–261 s, [234, 283], in both cases); "
+        "it, 30 h put the correctly modelled accel y at 257–261 s, [240, 283] and [234, 283]); "
         "sd(alpha) from the curvature and the floor. The ACF rows "
         "pool the per-flight ACF records (`identification.pool`). Passes over the pooled "
         "flights (`tune_by_likelihood`: adopt the most significant tau, re-identify the "
