@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= var/demo
 
-.PHONY: run test bench validate validate-real lint install clean
+.PHONY: run test bench validate validate-real lint install clean e2e-deps e2e-deps-auto
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -26,11 +26,25 @@ run: $(STAMP)
 e2e-deps:
 	@test -x /usr/bin/chromium || (apt-get update && apt-get install -y chromium)
 
-## test: static checks, then the test suite
-test: $(STAMP)
+# Chromium for the browser tests when it is absent and this user can install it (root with
+# apt-get); otherwise a note, and the browser tests skip with the reason (CI fails instead).
+e2e-deps-auto:
+	@if [ -x /usr/bin/chromium ]; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "make test: installing Debian's Chromium for the browser tests"; \
+	  (apt-get update -qq && apt-get install -y -qq chromium >/dev/null) \
+	    || echo "make test: Chromium could not be installed; the browser tests will skip"; \
+	else echo "make test: /usr/bin/chromium is absent and this user cannot install it;" \
+	  "the browser tests will skip (enable them with: sudo make e2e-deps)"; fi
+
+## test: static checks, then the test suite (installs Chromium for the browser tests as root)
+test: $(STAMP) e2e-deps-auto
 	$(VENV)/bin/ruff check backend tests
 	$(VENV)/bin/lint-imports
-	$(PY) -m pytest -q
+	@$(PY) -m pytest -q; rc=$$?; \
+	if [ ! -x /usr/bin/chromium ]; then echo; \
+	  echo "make test: the browser tests (tests/e2e) were SKIPPED: /usr/bin/chromium is absent."; \
+	  echo "make test: enable them with: sudo make e2e-deps"; fi; exit $$rc
 
 ## bench: speed targets, each printed against a baseline measured in the same run
 bench: $(STAMP)

@@ -35,7 +35,10 @@ class LinearSystem:
 def random_spd(rng: np.random.Generator, n: int, cond: float = 100.0) -> np.ndarray:
     """Random SPD matrix with eigenvalues log-uniform in [1, cond]."""
     Qm, _ = np.linalg.qr(rng.standard_normal((n, n)))
-    return (Qm * np.geomspace(1.0, cond, n)) @ Qm.T
+    P = (Qm * np.geomspace(1.0, cond, n)) @ Qm.T
+    # The product is symmetric only to rounding, which differs between BLAS kernels; the
+    # fixture is exactly symmetric so no test depends on one CPU's rounding.
+    return 0.5 * (P + P.T)
 
 
 def random_system(

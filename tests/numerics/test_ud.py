@@ -39,6 +39,32 @@ def test_ud_factorize_round_trip(n):
     assert np.prod(d) == pytest.approx(np.linalg.det(P), rel=1e-9)
 
 
+@pytest.mark.parametrize("n", [5, 22, 40])
+def test_ud_factorize_accepts_rounding_asymmetry(n):
+    """A covariance symmetric only to rounding (as BLAS products leave it) is accepted on any
+    CPU: the asymmetry is set here, a few ulps of the largest entry on the smallest entries,
+    instead of depending on which kernel the machine's BLAS picks."""
+    rng = np.random.default_rng(100 + n)
+    # states of very different scales, as navigation covariances have (m^2 beside rad^2/s^2)
+    D = np.geomspace(1.0, 1e-6, n)
+    P = D[:, None] * random_spd(rng, n, cond=100.0) * D
+    P[0, n - 1] += 8 * np.finfo(float).eps * np.abs(P).max()  # a few ulps of the largest entry
+    assert not np.allclose(P, P.T, rtol=1e-10, atol=0.0)  # the old entry-wise check refused it
+    U, d = ud_factorize(P)
+    Ps = 0.5 * (P + P.T)
+    assert rel_err(ud_to_cov(U, d), Ps) < 1e-12
+    # the same factors whichever triangle the asymmetry sits in
+    U2, d2 = ud_factorize(P.T.copy())
+    np.testing.assert_allclose(d2, d, rtol=1e-14)
+    np.testing.assert_allclose(U2, U, rtol=1e-14, atol=1e-14)
+
+
+def test_ud_factorize_refuses_asymmetric():
+    P = np.array([[4.0, 1.0], [1.0 + 1e-6, 3.0]])
+    with pytest.raises(ValueError, match="symmetric"):
+        ud_factorize(P)
+
+
 def test_ud_factorize_singular():
     rng = np.random.default_rng(1)
     A = rng.standard_normal((6, 3))

@@ -17,6 +17,11 @@ from . import _ud_kernels as _k
 
 Array = NDArray[np.float64]
 
+#: Largest asymmetry accepted in ud_factorize, relative to max |P| (rounding of a product such
+#: as Q diag(l) Q' reaches a few 1e-16 of its largest entry; 1e-10 leaves room, still refuses
+#: a matrix that is not meant to be symmetric).
+SYM_RTOL = 1e-10
+
 
 class UD(NamedTuple):
     """U-D factors of a covariance P = U diag(d) U'."""
@@ -73,8 +78,18 @@ def ud_factorize(P: ArrayLike) -> UD:
         (P singular in that direction).
     """
     P = _square("P", P)
-    if not np.allclose(P, P.T, rtol=1e-10, atol=0.0):
-        raise ValueError("P must be symmetric")
+    asym = float(np.max(np.abs(P - P.T), initial=0.0))
+    scale = float(np.max(np.abs(P), initial=0.0))
+    # Relative to the largest entry, not entry by entry: a product such as Q diag(l) Q' is
+    # symmetric only to rounding of its largest terms, and that rounding differs between
+    # BLAS kernels (an entry-wise rtol refused such a matrix on one CPU and not on another).
+    if not asym <= SYM_RTOL * scale:
+        raise ValueError(
+            f"P must be symmetric: max |P - P'| = {asym:.3g} exceeds {SYM_RTOL:g} x max |P|"
+            f" = {SYM_RTOL * scale:.3g}"
+        )
+    # The kernel reads one triangle; averaging makes the factors independent of which one.
+    P = 0.5 * (P + P.T)
     if np.any(np.diag(P) < 0):
         raise ValueError("P must have a non-negative diagonal")
     n = P.shape[0]
