@@ -150,6 +150,13 @@ def _summary_table(doc: dict) -> str:
             f"{ch['beta_exceed_fraction']:8.3f} {num(ch['F_max']):>8s}"
         )
     lines.append(f"  glitches: {len(doc['glitches'])}")
+    for w in doc.get("warnings", []):
+        lines.append(f"  WARNING: {w}")
+    if not doc["tolerances"]["sensors"].get("applies", True):
+        lines.append(
+            "  (tolerances for this profile: navhealth analyze LOG --calibrate, or "
+            "navhealth calibrate --imu-hz R --gnss-hz R --cache)"
+        )
     for a in doc["advisories"]:
         lines.append(f"  ADVISORY [{a['severity']}] {a['text']}")
     return "\n".join(lines)
@@ -183,13 +190,24 @@ def _write_plots(report, directory: str) -> list[Path]:  # noqa: ANN001
 def cmd_analyze(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from navhealth.cli_calibration import calibrate_into_cache, calibration_cache
     from navhealth.cycle import analyze_flight
+    from navhealth.diagnostics.calibration import CALIBRATION_SEED0
+    from navhealth.diagnostics.profile import FlightProfile
+    from navhealth.diagnostics.tolerances import tolerances_for
 
     log = _read_log(args.log)
     model = _load_model(args.model)
     _progress(f"{args.log}: {log.manifest.flight_id}, {log.duration_s:.0f} s of data")
+    cache = calibration_cache()
+    profile = FlightProfile.of_log(log)
+    if args.calibrate and not tolerances_for(model, profile, cache)["applies"]:
+        _progress(f"no tolerances calibrated for {profile.describe()} and this model: calibrating")
+        calibrate_into_cache(
+            model, profile, hours=args.calibration_hours, seed0=CALIBRATION_SEED0, flight_s=3600.0
+        )
     try:
-        report = analyze_flight(log, model, progress=_ProgressBar("cycle"))
+        report = analyze_flight(log, model, progress=_ProgressBar("cycle"), calibrations=cache)
     except ValueError as exc:
         raise CliError(f"{args.log}: analysis failed: {exc}") from None
     doc = report.to_json()
@@ -388,28 +406,6 @@ def cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_calibrate(args: argparse.Namespace) -> int:
-    from navhealth.diagnostics.calibration import calibrate
-
-    model = _load_model(args.model)
-    t0 = time.perf_counter()
-
-    def progress(i: int, n: int) -> None:
-        _ProgressBar("calibration")(f"{i}/{n} flight-hours", i / n)
-
-    try:
-        tol = calibrate(model, flight_hours=args.hours, seed0=args.seed0, progress=progress)
-    except ValueError as exc:
-        raise CliError(str(exc)) from None
-    data = model.to_dict()
-    data["tolerances"] = tol
-    Path(args.out).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
-    for name, thr in tol["sensors"].items():
-        print(f"  {name:8s} F_S failed > {thr['failed']:.3g}, degraded > {thr['degraded']:.3g}")
-    print(f"model with tolerances: {args.out} ({time.perf_counter() - t0:.0f} s)")
-    return 0
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="navhealth",
@@ -458,6 +454,15 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--json", metavar="OUT.json", help="write the report here")
     a.add_argument("--trajectory", metavar="OUT.csv", help="smoothed and filtered trajectory")
     a.add_argument("--plots", metavar="DIR", help="write the flight's figures (HTML) here")
+    a.add_argument(
+        "--calibrate",
+        action="store_true",
+        help="when no tolerances are calibrated for this flight's IMU/GNSS rates and model, "
+        "calibrate them first (Monte Carlo, minutes; kept in the calibration cache)",
+    )
+    a.add_argument(
+        "--calibration-hours", type=int, default=50, help="flights of --calibrate (default 50)"
+    )
     a.set_defaults(func=cmd_analyze)
 
     i = sub.add_parser(
@@ -483,18 +488,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     i.set_defaults(func=cmd_identify)
 
-    c = sub.add_parser(
-        "calibrate",
-        help="calibrate the per-sensor tolerances of a model by Monte Carlo",
-        description="Simulate healthy one-hour flights with the model, fit the flight-hour "
-        "maxima of F_S, and write the model with its tolerances (false-alarm budget 1e-3 "
-        "failed, 1e-2 degraded per flight-hour).",
-    )
-    c.add_argument("--model", metavar="M", help="sensor model JSON or preset (default mid-grade)")
-    c.add_argument("--hours", type=int, default=50, help="healthy flight-hours (default 50)")
-    c.add_argument("--seed0", type=int, default=900_000, help="first seed of the flights")
-    c.add_argument("--out", metavar="M.json", required=True, help="output model with tolerances")
-    c.set_defaults(func=cmd_calibrate)
+    __import__("navhealth.cli_calibration").cli_calibration.add_command(sub)
     __import__("navhealth.cli_service").cli_service.add_commands(sub)  # service commands
     return p
 
@@ -510,4 +504,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # run the imported module's main, so that `python -m navhealth.cli` raises and catches the
+    # one CliError class the sub-command modules import (not a second one in __main__)
+    from navhealth.cli import main as _main
+
+    sys.exit(_main())

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from navhealth import ALGORITHM_VERSION, __version__
+from navhealth.diagnostics.calibration_cache import CalibrationCache
 from navhealth.diagnostics.channels import BETA_GROSS, GAMMA2, channel_statistics, eta2
 from navhealth.diagnostics.decision import (
     UnitDecision,
@@ -26,6 +27,7 @@ from navhealth.diagnostics.decision import (
     sensor_decisions,
 )
 from navhealth.diagnostics.isolation import AMBIGUOUS_LOGLIK, likelihood_gains
+from navhealth.diagnostics.profile import FlightProfile
 from navhealth.diagnostics.sensors import (
     SensorSeries,
     correction_cusum,
@@ -98,6 +100,8 @@ class Report:
                 "glitches": self.glitches,
                 "advisories": self.advisories,
                 "summary": self.summary(),
+                "flight_profile": FlightProfile.of_log(self.log).to_json(),
+                "warnings": list(self.tolerances.get("warnings", [])),
                 "tolerances": {
                     "gamma2": GAMMA2,
                     "eta2_N": eta2(self.options.window, self.options.tolerance_rule),
@@ -245,6 +249,7 @@ def analyze_flight(
     options: CycleOptions | None = None,
     *,
     progress: Progress = _no_progress,
+    calibrations: CalibrationCache | None = None,
 ) -> Report:
     """Run the unified cycle on one validated flight log.
 
@@ -259,6 +264,10 @@ def analyze_flight(
     progress : callable, optional
         ``progress(stage, fraction)`` is called as the cycle advances (fraction in 0..1 of the
         whole cycle; stages ``forward``, ``smoothing``, ``diagnosis``, ``done``).
+    calibrations : CalibrationCache, optional
+        Tolerances calibrated on demand for a model and flight profile; the flight's profile
+        is checked against every candidate's record (:func:`tolerances_for`), and a flight
+        judged with tolerances not calibrated for it carries ``warnings`` in its report.
 
     Returns
     -------
@@ -296,7 +305,7 @@ def analyze_flight(
     glitches.sort(key=lambda g: g["t_s"])
 
     # backward per-sensor statistics and decisions
-    tolerances = tolerances_for(model)
+    tolerances = tolerances_for(model, FlightProfile.of_log(log), calibrations)
     window_s, step_s = tolerances["window_s"], tolerances["step_s"]
     series = {
         name: sensor_series(sm.t, sm.beta_s[:, 9 + s], window_s=window_s, step_s=step_s)

@@ -135,3 +135,32 @@ def test_identify_by_likelihood_leaves_failed_flights_out(flight, tmp_path):
     entry = json.loads(out.read_text())["identified"]["gyro_x"]
     assert entry["adopted"] is False and "every flight has a failed unit" in entry["reason"]
     assert "Traceback" not in r.stderr
+
+
+def test_calibrate_into_cache_then_analyze_a_flight_of_that_profile(tmp_path, monkeypatch):
+    """A 1 Hz GNSS flight is analysed with a warning under the packaged 10 Hz calibration; once
+    `navhealth calibrate --cache` has made one for its rates (a small one here), the same
+    analysis finds it and warns no more."""
+    monkeypatch.setenv("NAVHEALTH_CALIBRATION_DIR", str(tmp_path / "cal"))
+    log = tmp_path / "f1hz.zip"
+    r = run("simulate", str(log), "--duration", "600", "--seed", "41", "--gnss-hz", "1",
+            "--imu-hz", "50")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    r = run("analyze", str(log), "--json", str(tmp_path / "a.json"))
+    assert r.returncode == 0, r.stderr
+    assert "WARNING: tolerances" in r.stdout and "GNSS at 1 Hz" in r.stdout
+    assert "--calibrate" in r.stdout  # the way out is named
+    r = run("calibrate", "--cache", "--hours", "10", "--flight-s", "600", "--gnss-hz", "1",
+            "--imu-hz", "50", "--seed0", "920000")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "cached for 50 Hz IMU, 1 Hz GNSS" in r.stdout
+    r = run("analyze", str(log), "--json", str(tmp_path / "b.json"))
+    assert r.returncode == 0, r.stderr
+    assert "WARNING" not in r.stdout
+    doc = json.loads((tmp_path / "b.json").read_text())
+    assert doc["warnings"] == [] and doc["tolerances"]["sensors"]["applies"] is True
+
+
+def test_calibrate_needs_somewhere_to_write():
+    r = run("calibrate", "--hours", "10")
+    assert r.returncode == 2 and "--out" in r.stderr

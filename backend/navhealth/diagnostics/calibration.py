@@ -23,6 +23,7 @@ from navhealth.estimation import FilterOptions, run_forward, smooth
 from navhealth.sensor_model import SENSORS, SensorModel
 from navhealth.simulation import simulate_flight
 
+from .profile import CALIBRATION_CLASS, FlightProfile, model_fingerprint
 from .sensors import STEP_S, WINDOW_S, sensor_series
 
 #: default false-alarm budgets per unit and flight-hour. ALGORITHMS 7 allows 1e-2 for degraded
@@ -39,6 +40,8 @@ def flight_maxima(
     seeds: Sequence[int],
     *,
     duration_s: float = 3600.0,
+    imu_hz: float = 100.0,
+    gnss_hz: float = 10.0,
     options: FilterOptions | None = None,
     window_s: float = WINDOW_S,
     step_s: float = STEP_S,
@@ -47,7 +50,9 @@ def flight_maxima(
     """Maximum F_S per sensor of healthy simulated flights (truth model = filter model)."""
     out: dict[str, list[float]] = {s: [] for s in SENSORS}
     for n, seed in enumerate(seeds):
-        log = simulate_flight(duration_s=duration_s, seed=int(seed), true_model=model)
+        log = simulate_flight(
+            duration_s=duration_s, seed=int(seed), true_model=model, imu_hz=imu_hz, gnss_hz=gnss_hz
+        )
         sm = smooth(run_forward(log, model, options))
         for s, name in enumerate(SENSORS):
             ser = sensor_series(sm.t, sm.beta_s[:, 9 + s], window_s=window_s, step_s=step_s)
@@ -93,6 +98,8 @@ def calibrate(
     model: SensorModel,
     *,
     flight_hours: int = 50,
+    profile: FlightProfile | None = None,
+    flight_s: float = 3600.0,
     seed0: int = CALIBRATION_SEED0,
     options: FilterOptions | None = None,
     window_s: float = WINDOW_S,
@@ -101,14 +108,20 @@ def calibrate(
     budget_degraded: float = BUDGET_DEGRADED,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
-    """Derive the per-sensor F_S thresholds for ``model`` on the 1 h maneuvering profile.
+    """Derive the per-sensor F_S thresholds for ``model`` on the maneuvering profile.
 
     Parameters
     ----------
     model : SensorModel
         The model both simulated (as truth) and assumed by the filter.
     flight_hours : int
-        Number of healthy one-hour flights (>= 50 recommended).
+        Number of healthy flights of ``flight_s`` (>= 50 one-hour flights recommended).
+    profile : FlightProfile, optional
+        IMU and GNSS rates of the simulated flights (default 100 Hz / 10 Hz); its ``kind``
+        must be the calibration flights' class, ``maneuvering``.
+    flight_s : float
+        Length of each flight [s]; the per-hour budgets are mapped to it (shorter flights make
+        a cheaper, coarser calibration, as the tests use).
     seed0 : int
         First seed; seeds ``seed0 .. seed0 + flight_hours - 1`` are used (keep them disjoint
         from any test's).
@@ -117,18 +130,30 @@ def calibrate(
     -------
     dict
         The ``tolerances`` block of a sensor model: window, step, budgets, thresholds per
-        sensor and how they were calibrated.
+        sensor, how they were calibrated, and ``calibrated_for`` (the profile and the model's
+        fingerprint, checked by :func:`~navhealth.diagnostics.tolerances.tolerances_for`).
     """
     if flight_hours < 10:
-        raise ValueError("calibration needs at least 10 flight-hours")
+        raise ValueError("calibration needs at least 10 flights")
+    profile = profile or FlightProfile(100.0, 10.0, CALIBRATION_CLASS)
+    if profile.kind != CALIBRATION_CLASS:
+        raise ValueError(
+            f"calibration simulates {CALIBRATION_CLASS} flights; profile kind {profile.kind!r}"
+            " has no simulator here"
+        )
+    if not (flight_s >= 2 * window_s):
+        raise ValueError(f"calibration flights of {flight_s} s are shorter than two F_S windows")
     t0 = time.perf_counter()
     seeds = range(seed0, seed0 + flight_hours)
     maxima = flight_maxima(
-        model, seeds, duration_s=3600.0, options=options, window_s=window_s, step_s=step_s,
-        progress=progress,
+        model, seeds, duration_s=flight_s, imu_hz=profile.imu_hz, gnss_hz=profile.gnss_hz,
+        options=options, window_s=window_s, step_s=step_s, progress=progress,
     )  # fmt: skip
     sensors = thresholds_from_maxima(
-        maxima, budget_failed=budget_failed, budget_degraded=budget_degraded
+        maxima,
+        hours_per_flight=flight_s / 3600.0,
+        budget_failed=budget_failed,
+        budget_degraded=budget_degraded,
     )
     return {
         "statistic": "F_S_max",
@@ -138,10 +163,12 @@ def calibrate(
         "sensors": sensors,
         "calibration": {
             "method": "Gumbel fit to per-flight-hour maxima of F_S on healthy simulated flights",
-            "profile": "reference_flight 1 h maneuvering, 100 Hz IMU, 10 Hz GNSS",
-            "flight_hours": flight_hours,
+            "profile": f"reference_flight {flight_s:g} s {profile.describe()}",
+            "flights": flight_hours,
+            "flight_hours": round(flight_hours * flight_s / 3600.0, 3),
             "seeds": [seed0, seed0 + flight_hours - 1],
             "navhealth": __version__,
             "seconds": round(time.perf_counter() - t0, 1),
         },
+        "calibrated_for": dict(profile.to_json(), model_fingerprint=model_fingerprint(model)),
     }

@@ -171,6 +171,7 @@ def _progress(ctx: WorkerContext, job_id: str, token: str) -> Callable[[str, flo
 
 def _analyze(ctx: WorkerContext, job_id: str, token: str) -> dict[str, Any]:
     from navhealth.cycle import analyze_flight
+    from navhealth.diagnostics.calibration_cache import CalibrationCache
     from navhealth.flightlog import FlightLogError, read_any
 
     from .series import build_series
@@ -200,7 +201,9 @@ def _analyze(ctx: WorkerContext, job_id: str, token: str) -> dict[str, Any]:
     progress = _progress(ctx, job_id, token)
     t0 = time.perf_counter()
     try:
-        report = analyze_flight(flight_log, model, progress=progress)
+        # tolerances calibrated on demand for a model and profile live beside the raw logs
+        calibrations = CalibrationCache(ctx.settings.data_dir / "calibrations")
+        report = analyze_flight(flight_log, model, progress=progress, calibrations=calibrations)
     except ValueError as exc:
         raise _Permanent(f"analysis failed: {exc}") from None
     doc = report.to_json()
