@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import BinaryIO
 
 from ._collect import Collector
+from ._zipguard import directory_problem
 from .limits import Limits
 
 MANIFEST = "manifest.json"
@@ -62,6 +63,10 @@ def read_members(
         return {}
     close = isinstance(source, str | Path)
     try:
+        why = directory_problem(fh, limits)  # before ZipFile walks the directory
+        if why is not None:
+            out.add(None, why)
+            return {}
         try:
             zf = zipfile.ZipFile(fh)
         except (zipfile.BadZipFile, zipfile.LargeZipFile, *_ZIP_ERRORS) as exc:

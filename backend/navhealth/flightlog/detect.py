@@ -7,6 +7,7 @@ reader in :data:`READERS`; :func:`read_any` tries them in order.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
 import zipfile
@@ -14,6 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, BinaryIO
 
+from ._zipguard import ZIP_ERRORS, directory_problem
 from .errors import FlightLogError, Problem
 from .limits import DEFAULT_LIMITS, Limits
 from .log import FlightLog
@@ -29,9 +31,12 @@ def _is_v1(head: bytes, path: Path | None) -> bool:
         return False
     try:
         src: Path | BinaryIO = path if path is not None else io.BytesIO(head)
+        with open(src, "rb") if isinstance(src, Path) else contextlib.nullcontext(src) as fh:
+            if directory_problem(fh, DEFAULT_LIMITS) is not None:
+                return True  # too many entries: the v1 reader says so without walking them
         with zipfile.ZipFile(src) as zf:
             return "manifest.json" in zf.namelist()
-    except (zipfile.BadZipFile, OSError):
+    except ZIP_ERRORS:
         return True  # a broken ZIP is reported by the v1 reader, with its reason
 
 

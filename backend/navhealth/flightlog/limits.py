@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 GIB = 1 << 30
 MIB = 1 << 20
+KIB = 1 << 10
+
+#: an archive may expand to at most this many bytes per uploaded byte (real logs: 2-5)
+EXPANSION_FACTOR = 8
+#: and never to more than this, whatever the upload limit [bytes]
+MAX_EXPANDED_BYTES = 1 * GIB
 
 
 @dataclass(frozen=True)
@@ -18,10 +24,13 @@ class Limits:
 
     #: most members an archive may list (the format has five names)
     max_members: int = 16
+    #: largest central directory of an archive [bytes], checked before it is walked (it
+    #: bounds how many entries any reader or sniffer can be made to look at)
+    max_directory_bytes: int = 64 * KIB
     #: largest uncompressed size of one member [bytes]
-    max_member_bytes: int = 2 * GIB
+    max_member_bytes: int = 1 * GIB
     #: largest uncompressed size of all members together [bytes]
-    max_total_bytes: int = 4 * GIB
+    max_total_bytes: int = 1 * GIB
     #: largest manifest.json [bytes]
     max_manifest_bytes: int = 1 * MIB
     #: largest uncompressed/compressed ratio of a member ...
@@ -54,3 +63,27 @@ class Limits:
 
 
 DEFAULT_LIMITS = Limits()
+
+
+def for_upload(max_upload_bytes: int, base: Limits = DEFAULT_LIMITS) -> Limits:
+    """``base`` with the expanded-size limits scaled to an upload limit.
+
+    Parameters
+    ----------
+    max_upload_bytes : int
+        The service's upload limit (``NAVHEALTH_MAX_UPLOAD_MB``).
+    base : Limits
+        The other limits.
+
+    Returns
+    -------
+    Limits
+        Members and archive may expand to ``EXPANSION_FACTOR`` times the upload limit, at most
+        ``MAX_EXPANDED_BYTES`` (and never more than ``base`` allows).
+    """
+    cap = max(1, min(MAX_EXPANDED_BYTES, EXPANSION_FACTOR * int(max_upload_bytes)))
+    return replace(
+        base,
+        max_member_bytes=min(base.max_member_bytes, cap),
+        max_total_bytes=min(base.max_total_bytes, cap),
+    )

@@ -103,6 +103,7 @@ async def upload_flight(
             uploaded_by=principal.id,
             max_attempts=settings.max_attempts,
             dispatch=app.state.dispatch,
+            max_upload_bytes=settings.max_upload_bytes,
         )
     except Exception:
         metrics.uploads.labels("rejected").inc()

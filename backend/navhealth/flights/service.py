@@ -95,20 +95,24 @@ def register_upload(
     uploaded_by: str | None,
     max_attempts: int,
     dispatch: Dispatch,
+    max_upload_bytes: int | None = None,
 ) -> UploadOutcome:
     """Validate an uploaded temp file, store it, and record flight + job (one transaction).
 
     The temp file is always consumed: moved into the store or removed. The job is sent
     with ``dispatch(job_id)`` only after the transaction commits; a rollback removes the file
-    if this upload created it.
+    if this upload created it. ``max_upload_bytes`` scales the archive expansion limits
+    (:func:`navhealth.flightlog.limits.for_upload`).
     """
-    from navhealth.flightlog import FlightLogError, detect_format, read_any
+    from navhealth.flightlog import DEFAULT_LIMITS, FlightLogError, detect_format, read_any
+    from navhealth.flightlog.limits import for_upload
 
+    limits = DEFAULT_LIMITS if max_upload_bytes is None else for_upload(max_upload_bytes)
     try:
         explicit = _parse_explicit_model(fields.get("model"))
         overrides = {k: fields[k] for k in ("tail", "flight_id", "start_utc") if fields.get(k)}
         try:
-            flight_log = read_any(upload.path, **overrides)
+            flight_log = read_any(upload.path, limits=limits, **overrides)
         except FlightLogError as exc:
             raise InvalidFlightLog(
                 f"invalid flight log: {len(exc.problems)} problem(s)", problems=exc.to_json()

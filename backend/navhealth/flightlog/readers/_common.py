@@ -71,11 +71,35 @@ def content_id(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()[:12]
 
 
-def load_bytes(source: Path | bytes) -> tuple[bytes, str | None]:
-    """The source's bytes and its name (None for in-memory uploads)."""
+def load_bytes(source: Path | bytes, limits: Limits | None = None) -> tuple[bytes, str | None]:
+    """The source's bytes and its name (None for in-memory uploads).
+
+    Raises
+    ------
+    FlightLogError
+        When the file is larger than ``limits.max_total_bytes`` (it is not read).
+    """
+    if isinstance(source, bytes):
+        data, name = source, None
+        size = len(data)
+    else:
+        name = str(source)
+        size = Path(source).stat().st_size
+    if limits is not None and size > limits.max_total_bytes:
+        raise fail(
+            [
+                Problem(
+                    Path(name).name if name else None,
+                    None,
+                    None,
+                    f"file is {size} bytes; the limit is {limits.max_total_bytes} bytes",
+                )
+            ],
+            name,
+        )
     if isinstance(source, bytes):
         return source, None
-    return Path(source).read_bytes(), str(source)
+    return Path(source).read_bytes(), name
 
 
 def rotation_rpy_deg(roll: float, pitch: float, yaw: float) -> FloatArray:

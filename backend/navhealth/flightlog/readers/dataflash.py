@@ -56,7 +56,7 @@ def _time_s(m: object) -> float | None:
 
 def read_dataflash(source: Path | bytes, limits: Limits) -> FlightLog:
     """Read an ArduPilot DataFlash log (raises FlightLogError listing problems)."""
-    content, name = load_bytes(source)
+    content, name = load_bytes(source, limits)
     member = Path(name).name if name else "upload.BIN"
     try:
         from pymavlink import DFReader

@@ -19,19 +19,18 @@ has no velocity: the reader derives it from position differences (central differ
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import re
-import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ...kinematics.earth import radii
+from .._zipguard import ZIP_ERRORS, ZipLimitError, open_zip, read_members
 from ..errors import Problem
-from ..limits import Limits
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log import FlightLog
 from ._common import (
     AttitudeHint,
@@ -95,16 +94,16 @@ def _role(a: np.ndarray) -> str | None:
 
 
 def _members(
-    content: bytes,
+    content: bytes, limits: Limits
 ) -> tuple[dict[str, tuple[str, np.ndarray]], dict[str, Any], list[Problem]]:
-    zf = zipfile.ZipFile(io.BytesIO(content))
+    with open_zip(content, limits) as zf:
+        infos = [i for i in zf.infolist() if not i.is_dir()]
+        blobs = read_members(zf, infos, limits)  # bounded: size, total and ratio limits
     roles: dict[str, tuple[str, np.ndarray]] = {}
     opts: dict[str, Any] = {}
     probs: list[Problem] = []
-    for info in zf.infolist():
-        if info.is_dir():
-            continue
-        blob = zf.read(info)
+    for info in infos:
+        blob = blobs.pop(info.filename)
         if blob.lstrip().startswith(b"{"):
             try:
                 opts = json.loads(blob.decode("utf-8"))
@@ -129,7 +128,7 @@ def sniff(head: bytes, path: Path | None) -> bool:
     if not head.startswith(b"PK"):
         return False
     try:
-        with zipfile.ZipFile(path if path is not None else io.BytesIO(head)) as zf:
+        with open_zip(path if path is not None else head, DEFAULT_LIMITS) as zf:
             if "manifest.json" in zf.namelist():
                 return False
             found = set()
@@ -149,17 +148,19 @@ def sniff(head: bytes, path: Path | None) -> bool:
                 role = _role(a)
                 if role:
                     found.add(role)
-    except (zipfile.BadZipFile, OSError, EOFError, ValueError):
+    except (ZipLimitError, *ZIP_ERRORS):
         return False
     return {"imu", "gnss"} <= found
 
 
 def read_kfgins(source: Path | bytes, limits: Limits) -> FlightLog:
     """Read a ZIP of KF-GINS text files (raises FlightLogError listing problems)."""
-    content, name = load_bytes(source)
+    content, name = load_bytes(source, limits)
     try:
-        roles, opts, probs = _members(content)
-    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+        roles, opts, probs = _members(content, limits)
+    except ZipLimitError as exc:
+        raise fail([Problem(exc.member, None, None, exc.message)], name) from None
+    except ZIP_ERRORS as exc:
         raise fail(
             [Problem(None, None, None, f"not a readable ZIP archive ({exc})")], name
         ) from None

@@ -31,8 +31,9 @@ from typing import Any
 
 import numpy as np
 
+from .._zipguard import ZIP_ERRORS, ZipLimitError, open_zip, read_members
 from ..errors import Problem
-from ..limits import Limits
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log import FlightLog
 from ._common import Parts, build_log, fail, gps_minus_utc, load_bytes, rotation_rpy_deg
 
@@ -72,11 +73,11 @@ def sniff(head: bytes, path: Path | None) -> bool:
     if not head.startswith(b"PK"):
         return False
     try:
-        with zipfile.ZipFile(path if path is not None else io.BytesIO(head)) as zf:
+        with open_zip(path if path is not None else head, DEFAULT_LIMITS) as zf:
             if "manifest.json" in zf.namelist():
                 return False
             roles = _classify(zf)
-    except (zipfile.BadZipFile, OSError, EOFError):
+    except (ZipLimitError, *ZIP_ERRORS):
         return False
     return "pos" in roles and "tag" in roles
 
@@ -166,11 +167,13 @@ def parse_imu_csv(text: str, member: str) -> tuple[np.ndarray, list[Problem]]:
 
 def read_rtklib(source: Path | bytes, limits: Limits) -> FlightLog:
     """Read an RTKLIB .pos + IMU CSV + time-tag ZIP (raises FlightLogError listing problems)."""
-    content, name = load_bytes(source)
+    content, name = load_bytes(source, limits)
     try:
-        zf = zipfile.ZipFile(io.BytesIO(content))
+        zf = open_zip(content, limits)
         roles = _classify(zf)
-    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+    except ZipLimitError as exc:
+        raise fail([Problem(exc.member, None, None, exc.message)], name) from None
+    except ZIP_ERRORS as exc:
         raise fail(
             [Problem(None, None, None, f"not a readable ZIP archive ({exc})")], name
         ) from None
@@ -184,22 +187,25 @@ def read_rtklib(source: Path | bytes, limits: Limits) -> FlightLog:
             probs.append(Problem(None, None, None, f"the archive lacks {what}"))
     if probs:
         raise fail(probs, name)
+    try:
+        blobs = read_members(zf, [zf.getinfo(n) for n in dict.fromkeys(roles.values())], limits)
+    except ZipLimitError as exc:
+        raise fail([Problem(exc.member, None, None, exc.message)], name) from None
+    except ZIP_ERRORS as exc:
+        raise fail([Problem(None, None, None, f"damaged ZIP member ({exc})")], name) from None
     opts: dict[str, Any] = {}
     if "options" in roles:
         try:
-            opts = json.loads(zf.read(roles["options"]).decode("utf-8"))
+            opts = json.loads(blobs[roles["options"]].decode("utf-8"))
             if not isinstance(opts, dict):
                 raise ValueError("not a JSON object")
         except (ValueError, UnicodeDecodeError) as exc:
             raise fail(
                 [Problem(roles["options"], None, None, f"invalid options ({exc})")], name
             ) from None
-    try:
-        pos_text = zf.read(roles["pos"]).decode("utf-8", errors="replace")
-        imu_text = zf.read(roles["imu"]).decode("utf-8", errors="replace")
-        tag_blob = zf.read(roles["tag"])
-    except (zipfile.BadZipFile, OSError, EOFError) as exc:
-        raise fail([Problem(None, None, None, f"damaged ZIP member ({exc})")], name) from None
+    pos_text = blobs[roles["pos"]].decode("utf-8", errors="replace")
+    imu_text = blobs[roles["imu"]].decode("utf-8", errors="replace")
+    tag_blob = blobs[roles["tag"]]
 
     pos, pp = parse_pos(pos_text, roles["pos"])
     probs += pp

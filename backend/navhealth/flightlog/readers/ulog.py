@@ -59,7 +59,7 @@ def _topic(ulog: object, name: str) -> dict[str, np.ndarray] | None:
 
 def read_ulog(source: Path | bytes, limits: Limits) -> FlightLog:
     """Read a PX4 ULog into a :class:`FlightLog` (raises FlightLogError listing problems)."""
-    content, name = load_bytes(source)
+    content, name = load_bytes(source, limits)
     member = Path(name).name if name else "upload.ulg"
     try:
         from pyulog import ULog
