@@ -68,9 +68,14 @@ def test_upgrade_from_empty_check_and_step_down_and_back(empty_db):
         prev = script.get_revision(head_revision()).down_revision
         command.downgrade(cfg, "-1")
         assert current_revision(engine) == prev
-        assert "idempotency_keys" not in set(inspect(engine).get_table_names())
+        with engine.connect() as conn:  # the step down undid something the models have
+            assert compare_metadata(MigrationContext.configure(conn), import_models().metadata)
         command.upgrade(cfg, "head")
         assert current_revision(engine) == head_revision()
+        with engine.connect() as conn:
+            assert (
+                compare_metadata(MigrationContext.configure(conn), import_models().metadata) == []
+            )
         command.downgrade(cfg, "base")
         assert set(inspect(engine).get_table_names()) <= {"alembic_version"}
     finally:

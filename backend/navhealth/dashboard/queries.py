@@ -82,9 +82,14 @@ def maintenance_times(session: Session, aircraft_ids: list[str]) -> dict[str, li
     if not aircraft_ids:
         return out
     rows = session.execute(
-        select(Flight.aircraft_id, AdvisoryAction.created_at, Advisory.sensor, AdvisoryAction.note)
-        .join(Advisory, Advisory.id == AdvisoryAction.advisory_id)
-        .join(Flight, Flight.id == Advisory.flight_id)
+        # by the action's own flight and sensor: an action outlives its advisory (issue 16 H3)
+        select(
+            Flight.aircraft_id,
+            AdvisoryAction.created_at,
+            AdvisoryAction.sensor,
+            AdvisoryAction.note,
+        )
+        .join(Flight, Flight.id == AdvisoryAction.flight_id)
         .where(Flight.aircraft_id.in_(aircraft_ids), AdvisoryAction.kind == "maintenance")
     ).all()
     for ac, at, sensor, note in rows:
@@ -177,7 +182,8 @@ def open_advisory_counts(session: Session, flight_ids: list[str]) -> dict[str, i
     """Flight id -> advisories with no acknowledgement or maintenance action yet."""
     if not flight_ids:
         return {}
-    acted = select(AdvisoryAction.advisory_id)
+    # NOT IN over a NULL would match nothing: actions without an advisory are left out
+    acted = select(AdvisoryAction.advisory_id).where(AdvisoryAction.advisory_id.is_not(None))
     return dict(
         session.execute(
             select(Advisory.flight_id, func.count())

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Header, Query, Request, Response
+from sqlalchemy import select
 from starlette.concurrency import run_in_threadpool
 
 from navhealth.accounts import deps
@@ -176,11 +177,19 @@ def advisory_action(
     )
     session.add(act)
     session.flush()
-    return ActionOut(
-        id=act.id,
-        advisory=adv.id,
-        kind=act.kind,
-        note=act.note,
-        user=act.user_id,
-        created_at=service.iso(act.created_at),
+    return ActionOut.of(act)
+
+
+@router.get("/flights/{flight_id}/actions", response_model=list[ActionOut], responses={404: {}})
+def flight_actions(
+    flight_id: str, principal: deps.CurrentPrincipal, session: deps.DbSession
+) -> list[ActionOut]:
+    """Every action recorded on the flight's advisories, oldest first, kept across re-analyses."""
+    deps.require(principal, "read")
+    f = service.get_flight(session, org_id=principal.org_id, flight_id=flight_id)
+    rows = session.scalars(
+        select(AdvisoryAction)
+        .where(AdvisoryAction.flight_id == f.id)
+        .order_by(AdvisoryAction.created_at, AdvisoryAction.id)
     )
+    return [ActionOut.of(a) for a in rows]

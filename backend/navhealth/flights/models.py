@@ -22,6 +22,8 @@ from sqlalchemy import (
     String,
     Text,
     UniqueConstraint,
+    event,
+    select,
 )
 from sqlalchemy.orm import Mapped, mapped_column
 
@@ -184,16 +186,53 @@ class Advisory(Base):
 
 
 class AdvisoryAction(Base):
-    """An engineer's acknowledgement of, or maintenance action on, an advisory."""
+    """An engineer's acknowledgement of, or maintenance action on, an advisory.
+
+    Maintenance evidence: it outlives the advisory it was recorded on. Re-analysing the flight
+    replaces the advisories and re-links each action to the new analysis's matching advisory
+    (same flight, sensor and state, else same sensor; ``relinked_at`` says when); with no
+    match ``advisory_id`` becomes NULL and the action stays on its flight. ``advisory_data``
+    keeps the advisory as the engineer saw it (sensor, severity, state, text).
+    """
 
     __tablename__ = "advisory_actions"
+    __table_args__ = (Index("ix_advisory_actions_flight", "flight_id"),)
 
     id: Mapped[str] = mapped_column(String(32), primary_key=True, default=lambda: new_id("act"))
-    advisory_id: Mapped[str] = mapped_column(ForeignKey("advisories.id", ondelete="CASCADE"))
+    advisory_id: Mapped[str | None] = mapped_column(
+        ForeignKey("advisories.id", ondelete="SET NULL")
+    )
+    flight_id: Mapped[str] = mapped_column(ForeignKey("flights.id", ondelete="CASCADE"))
+    sensor: Mapped[str | None] = mapped_column(String(16))
+    advisory_data: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     user_id: Mapped[str | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     kind: Mapped[str] = mapped_column(String(16))  # acknowledge | maintenance
     note: Mapped[str | None] = mapped_column(Text)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    relinked_at: Mapped[datetime | None] = mapped_column(default=None)
+
+
+@event.listens_for(AdvisoryAction, "before_insert")
+def _action_context(_mapper: Any, connection: Any, action: AdvisoryAction) -> None:
+    """Fill the action's flight, sensor and advisory snapshot from its advisory.
+
+    Every writer (API, dashboard) then records the evidence the same way without repeating it.
+    """
+    if action.advisory_id is None or (action.flight_id and action.advisory_data):
+        return
+    row = connection.execute(
+        select(
+            Advisory.flight_id, Advisory.sensor, Advisory.severity, Advisory.text, Advisory.data
+        ).where(Advisory.id == action.advisory_id)
+    ).first()
+    if row is None:
+        return
+    action.flight_id = action.flight_id or row.flight_id
+    action.sensor = action.sensor or row.sensor
+    if action.advisory_data is None:
+        data = dict(row.data or {})
+        data.update(sensor=row.sensor, severity=row.severity, text=row.text)
+        action.advisory_data = data
 
 
 class FlightSeries(Base):

@@ -106,8 +106,30 @@ class ActionIn(BaseModel):
 
 class ActionOut(BaseModel):
     id: str
-    advisory: str
+    #: the advisory it is linked to now (re-linked on re-analysis; None: no matching advisory)
+    advisory: str | None
     kind: str
     note: str | None
     user: str | None
     created_at: str | None
+    flight: str | None = None
+    sensor: str | None = None
+    #: the advisory as it was when the action was recorded (sensor, severity, state, text)
+    advisory_at_action: dict[str, Any] | None = None
+    #: when a re-analysis last moved the action to a new advisory
+    relinked_at: str | None = None
+
+    @classmethod
+    def of(cls, act: Any) -> ActionOut:
+        return cls(
+            id=act.id,
+            advisory=act.advisory_id,
+            kind=act.kind,
+            note=act.note,
+            user=act.user_id,
+            created_at=_iso(act.created_at),
+            flight=act.flight_id,
+            sensor=act.sensor,
+            advisory_at_action=act.advisory_data,
+            relinked_at=_iso(act.relinked_at),
+        )

@@ -11,17 +11,18 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 
-from sqlalchemy import delete, func, select
+from sqlalchemy import delete, func, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from navhealth.db import after_commit, on_rollback, utcnow
+from navhealth.db import after_commit, new_id, on_rollback, utcnow
 from navhealth.errors import Conflict, InvalidFlightLog, InvalidInput, NotFound
 from navhealth.fleet import service as fleet
 from navhealth.storage import RawStore, TempUpload
 
 from .models import (
     Advisory,
+    AdvisoryAction,
     Flight,
     FlightReport,
     FlightResult,
@@ -323,6 +324,45 @@ def condition_of(report: dict[str, Any]) -> str | None:
     return max(known, key=STATE_ORDER.__getitem__) if known else None
 
 
+def _actions_to_relink(session: Session, *, flight_id: str) -> list[tuple[str, str | None, Any]]:
+    """(action id, sensor, state) of every action on the flight, from its current advisory."""
+    rows = session.execute(
+        select(
+            AdvisoryAction.id, AdvisoryAction.sensor, AdvisoryAction.advisory_data, Advisory.data
+        )
+        .outerjoin(Advisory, Advisory.id == AdvisoryAction.advisory_id)
+        .where(AdvisoryAction.flight_id == flight_id)
+    ).all()
+    out = []
+    for act_id, sensor, snapshot, current in rows:
+        state = (current or snapshot or {}).get("state")
+        out.append((act_id, sensor, state))
+    return out
+
+
+def _relink_actions(
+    session: Session, kept: list[tuple[str, str | None, Any]], advisories: list[Advisory]
+) -> None:
+    """Point each kept action at the new advisory of its sensor (same state first), or none.
+
+    Explicit UPDATEs: the delete above already set ``advisory_id`` NULL in the database.
+    """
+    now = utcnow()
+    for act_id, sensor, state in kept:
+        same_sensor = [a for a in advisories if a.sensor == sensor]
+        same_state = [a for a in same_sensor if (a.data or {}).get("state") == state]
+        match = (same_state or same_sensor or [None])[0]
+        session.execute(
+            update(AdvisoryAction)
+            .where(AdvisoryAction.id == act_id)
+            .values(advisory_id=match.id if match else None, relinked_at=now)
+            .execution_options(synchronize_session=False)
+        )
+    for obj in list(session.identity_map.values()):
+        if isinstance(obj, AdvisoryAction):  # loaded actions must not keep their old link
+            session.expire(obj)
+
+
 def store_results(
     session: Session,
     *,
@@ -336,12 +376,13 @@ def store_results(
     """Replace the flight's results with this analysis's (the caller's one transaction)."""
     from navhealth.flights import series as series_mod
 
+    kept = _actions_to_relink(session, flight_id=flight.id)
     for table in (
         FlightReport,
         FlightResult,
         MetricValue,
         IdentifiedParameter,
-        Advisory,
+        Advisory,  # actions on them are kept (ON DELETE SET NULL) and re-linked below
         FlightSeries,
     ):
         session.execute(delete(table).where(table.flight_id == flight.id))
@@ -389,16 +430,20 @@ def store_results(
                 acf=entry.get("acf"),
             )
         )
+    new_advisories = []
     for adv in report.get("advisories") or []:
-        session.add(
-            Advisory(
-                flight_id=flight.id,
-                sensor=adv.get("sensor"),
-                severity=str(adv.get("severity", "info")),
-                text=str(adv.get("text", "")),
-                data=adv,
-            )
+        row = Advisory(
+            id=new_id("adv"),
+            flight_id=flight.id,
+            sensor=adv.get("sensor"),
+            severity=str(adv.get("severity", "info")),
+            text=str(adv.get("text", "")),
+            data=adv,
         )
+        session.add(row)
+        new_advisories.append(row)
+    session.flush()
+    _relink_actions(session, kept, new_advisories)
     if series is not None:
         cols, matrix = series
         session.add(
