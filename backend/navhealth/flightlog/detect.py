@@ -17,6 +17,7 @@ from typing import Any, BinaryIO
 
 from ._zipguard import ZIP_ERRORS, directory_problem
 from .errors import FlightLogError, Problem
+from .identifiers import manifest_problems
 from .limits import DEFAULT_LIMITS, Limits
 from .log import FlightLog
 from .reader import read_flightlog
@@ -106,7 +107,11 @@ def read_any(
                 log = dataclasses.replace(
                     log, manifest=dataclasses.replace(log.manifest, extra=extra)
                 )
-            return _apply_overrides(log, tail=tail, flight_id=flight_id, start_utc=start_utc)
+            log = _apply_overrides(log, tail=tail, flight_id=flight_id, start_utc=start_utc)
+            problems = manifest_problems(log.manifest)  # every format, and the overrides
+            if problems:
+                raise FlightLogError(problems, str(path) if path is not None else None)
+            return log
     raise FlightLogError(
         [
             Problem(

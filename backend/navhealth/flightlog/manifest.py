@@ -10,6 +10,7 @@ from typing import Any
 
 from ..sensor_model import parse_model
 from ._collect import Collector
+from .identifiers import MAX_LENGTH, identifier_problem
 from .limits import Limits
 from .log import Initial, Manifest
 
@@ -73,6 +74,10 @@ class _Checker:
             return None
         if required and not value.strip():
             self.bad(path, "must not be empty")
+            return None
+        why = identifier_problem(path, value) if path in MAX_LENGTH else None
+        if why is not None:
+            self.bad(path, why)
             return None
         return value
 
