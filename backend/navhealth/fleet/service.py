@@ -7,6 +7,7 @@ from datetime import datetime
 from typing import Any
 
 from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from navhealth.db import utcnow
@@ -21,14 +22,37 @@ UNIT_KINDS = ("imu", "gnss")
 
 
 def get_or_create_aircraft(
-    session: Session, *, org_id: str, tail: str, aircraft_type: str | None = None
+    session: Session,
+    *,
+    org_id: str,
+    tail: str,
+    aircraft_type: str | None = None,
+    lock: bool = False,
 ) -> Aircraft:
-    ac = session.scalar(select(Aircraft).where(Aircraft.org_id == org_id, Aircraft.tail == tail))
+    """The organisation's aircraft ``tail``, created when new; safe against concurrent uploads.
+
+    Two first uploads of a new tail both see no row; the second INSERT then violates
+    ``uq_aircraft_org_id_tail`` once the first commits. The INSERT runs in a savepoint, so that
+    violation only rolls the savepoint back and the committed row is read instead. With
+    ``lock`` the row is locked (``SELECT ... FOR UPDATE``; SQLite's write transaction already
+    serialises) until the transaction ends, so the caller's unit bookkeeping for this
+    aircraft cannot interleave with another upload's.
+    """
+    where = (Aircraft.org_id == org_id, Aircraft.tail == tail)
+    ac = session.scalar(select(Aircraft).where(*where))
     if ac is None:
-        ac = Aircraft(org_id=org_id, tail=tail, aircraft_type=aircraft_type)
-        session.add(ac)
-        session.flush()
-    elif aircraft_type and not ac.aircraft_type:
+        try:
+            with session.begin_nested():
+                ac = Aircraft(org_id=org_id, tail=tail, aircraft_type=aircraft_type)
+                session.add(ac)
+                session.flush()
+        except IntegrityError:
+            ac = session.scalar(select(Aircraft).where(*where))
+            if ac is None:  # not a duplicate tail after all
+                raise
+    if lock:
+        session.execute(select(Aircraft.id).where(Aircraft.id == ac.id).with_for_update())
+    if aircraft_type and not ac.aircraft_type:
         ac.aircraft_type = aircraft_type
     return ac
 

@@ -178,7 +178,7 @@ def register_upload(
     if stored.created:
         on_rollback(session, store.remove, stored.sha256)
     aircraft = fleet.get_or_create_aircraft(
-        session, org_id=org_id, tail=m.tail, aircraft_type=m.aircraft_type
+        session, org_id=org_id, tail=m.tail, aircraft_type=m.aircraft_type, lock=True
     )
     if m.imu_serial:
         fleet.record_unit(session, aircraft=aircraft, kind="imu", serial=m.imu_serial, at=start)
