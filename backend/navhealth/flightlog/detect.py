@@ -7,6 +7,7 @@ reader in :data:`READERS`; :func:`read_any` tries them in order.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
 import zipfile
@@ -14,7 +15,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, BinaryIO
 
+from ._zipguard import ZIP_ERRORS, directory_problem
 from .errors import FlightLogError, Problem
+from .identifiers import manifest_problems
 from .limits import DEFAULT_LIMITS, Limits
 from .log import FlightLog
 from .reader import read_flightlog
@@ -29,9 +32,12 @@ def _is_v1(head: bytes, path: Path | None) -> bool:
         return False
     try:
         src: Path | BinaryIO = path if path is not None else io.BytesIO(head)
+        with open(src, "rb") if isinstance(src, Path) else contextlib.nullcontext(src) as fh:
+            if directory_problem(fh, DEFAULT_LIMITS) is not None:
+                return True  # too many entries: the v1 reader says so without walking them
         with zipfile.ZipFile(src) as zf:
             return "manifest.json" in zf.namelist()
-    except (zipfile.BadZipFile, OSError):
+    except ZIP_ERRORS:
         return True  # a broken ZIP is reported by the v1 reader, with its reason
 
 
@@ -101,7 +107,11 @@ def read_any(
                 log = dataclasses.replace(
                     log, manifest=dataclasses.replace(log.manifest, extra=extra)
                 )
-            return _apply_overrides(log, tail=tail, flight_id=flight_id, start_utc=start_utc)
+            log = _apply_overrides(log, tail=tail, flight_id=flight_id, start_utc=start_utc)
+            problems = manifest_problems(log.manifest)  # every format, and the overrides
+            if problems:
+                raise FlightLogError(problems, str(path) if path is not None else None)
+            return log
     raise FlightLogError(
         [
             Problem(

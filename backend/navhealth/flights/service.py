@@ -11,17 +11,18 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 
-from sqlalchemy import delete, func, select
+from sqlalchemy import delete, func, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from navhealth.db import after_commit, on_rollback, utcnow
+from navhealth.db import after_commit, new_id, on_rollback, utcnow
 from navhealth.errors import Conflict, InvalidFlightLog, InvalidInput, NotFound
 from navhealth.fleet import service as fleet
 from navhealth.storage import RawStore, TempUpload
 
 from .models import (
     Advisory,
+    AdvisoryAction,
     Flight,
     FlightReport,
     FlightResult,
@@ -95,20 +96,24 @@ def register_upload(
     uploaded_by: str | None,
     max_attempts: int,
     dispatch: Dispatch,
+    max_upload_bytes: int | None = None,
 ) -> UploadOutcome:
     """Validate an uploaded temp file, store it, and record flight + job (one transaction).
 
     The temp file is always consumed: moved into the store or removed. The job is sent
     with ``dispatch(job_id)`` only after the transaction commits; a rollback removes the file
-    if this upload created it.
+    if this upload created it. ``max_upload_bytes`` scales the archive expansion limits
+    (:func:`navhealth.flightlog.limits.for_upload`).
     """
-    from navhealth.flightlog import FlightLogError, detect_format, read_any
+    from navhealth.flightlog import DEFAULT_LIMITS, FlightLogError, detect_format, read_any
+    from navhealth.flightlog.limits import for_upload
 
+    limits = DEFAULT_LIMITS if max_upload_bytes is None else for_upload(max_upload_bytes)
     try:
         explicit = _parse_explicit_model(fields.get("model"))
         overrides = {k: fields[k] for k in ("tail", "flight_id", "start_utc") if fields.get(k)}
         try:
-            flight_log = read_any(upload.path, **overrides)
+            flight_log = read_any(upload.path, limits=limits, **overrides)
         except FlightLogError as exc:
             raise InvalidFlightLog(
                 f"invalid flight log: {len(exc.problems)} problem(s)", problems=exc.to_json()
@@ -173,7 +178,7 @@ def register_upload(
     if stored.created:
         on_rollback(session, store.remove, stored.sha256)
     aircraft = fleet.get_or_create_aircraft(
-        session, org_id=org_id, tail=m.tail, aircraft_type=m.aircraft_type
+        session, org_id=org_id, tail=m.tail, aircraft_type=m.aircraft_type, lock=True
     )
     if m.imu_serial:
         fleet.record_unit(session, aircraft=aircraft, kind="imu", serial=m.imu_serial, at=start)
@@ -319,6 +324,45 @@ def condition_of(report: dict[str, Any]) -> str | None:
     return max(known, key=STATE_ORDER.__getitem__) if known else None
 
 
+def _actions_to_relink(session: Session, *, flight_id: str) -> list[tuple[str, str | None, Any]]:
+    """(action id, sensor, state) of every action on the flight, from its current advisory."""
+    rows = session.execute(
+        select(
+            AdvisoryAction.id, AdvisoryAction.sensor, AdvisoryAction.advisory_data, Advisory.data
+        )
+        .outerjoin(Advisory, Advisory.id == AdvisoryAction.advisory_id)
+        .where(AdvisoryAction.flight_id == flight_id)
+    ).all()
+    out = []
+    for act_id, sensor, snapshot, current in rows:
+        state = (current or snapshot or {}).get("state")
+        out.append((act_id, sensor, state))
+    return out
+
+
+def _relink_actions(
+    session: Session, kept: list[tuple[str, str | None, Any]], advisories: list[Advisory]
+) -> None:
+    """Point each kept action at the new advisory of its sensor (same state first), or none.
+
+    Explicit UPDATEs: the delete above already set ``advisory_id`` NULL in the database.
+    """
+    now = utcnow()
+    for act_id, sensor, state in kept:
+        same_sensor = [a for a in advisories if a.sensor == sensor]
+        same_state = [a for a in same_sensor if (a.data or {}).get("state") == state]
+        match = (same_state or same_sensor or [None])[0]
+        session.execute(
+            update(AdvisoryAction)
+            .where(AdvisoryAction.id == act_id)
+            .values(advisory_id=match.id if match else None, relinked_at=now)
+            .execution_options(synchronize_session=False)
+        )
+    for obj in list(session.identity_map.values()):
+        if isinstance(obj, AdvisoryAction):  # loaded actions must not keep their old link
+            session.expire(obj)
+
+
 def store_results(
     session: Session,
     *,
@@ -332,12 +376,13 @@ def store_results(
     """Replace the flight's results with this analysis's (the caller's one transaction)."""
     from navhealth.flights import series as series_mod
 
+    kept = _actions_to_relink(session, flight_id=flight.id)
     for table in (
         FlightReport,
         FlightResult,
         MetricValue,
         IdentifiedParameter,
-        Advisory,
+        Advisory,  # actions on them are kept (ON DELETE SET NULL) and re-linked below
         FlightSeries,
     ):
         session.execute(delete(table).where(table.flight_id == flight.id))
@@ -385,16 +430,20 @@ def store_results(
                 acf=entry.get("acf"),
             )
         )
+    new_advisories = []
     for adv in report.get("advisories") or []:
-        session.add(
-            Advisory(
-                flight_id=flight.id,
-                sensor=adv.get("sensor"),
-                severity=str(adv.get("severity", "info")),
-                text=str(adv.get("text", "")),
-                data=adv,
-            )
+        row = Advisory(
+            id=new_id("adv"),
+            flight_id=flight.id,
+            sensor=adv.get("sensor"),
+            severity=str(adv.get("severity", "info")),
+            text=str(adv.get("text", "")),
+            data=adv,
         )
+        session.add(row)
+        new_advisories.append(row)
+    session.flush()
+    _relink_actions(session, kept, new_advisories)
     if series is not None:
         cols, matrix = series
         session.add(
