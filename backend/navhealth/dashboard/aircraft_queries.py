@@ -1,0 +1,358 @@
+"""Everything the aircraft page shows: trends per sensor and channel, prognosis, advisories,
+sensor-model versions, pooled identifications and installed units."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from navhealth.fleet import service as fleet
+from navhealth.fleet.models import Aircraft, PooledIdentification, SensorModelVersion
+from navhealth.flights.models import (
+    Advisory,
+    AdvisoryAction,
+    Flight,
+    FlightReport,
+    IdentifiedParameter,
+    MetricValue,
+)
+from navhealth.sensor_model import SENSORS
+
+from .query_common import (
+    CHANNEL_METRICS,
+    SENSOR_METRICS,
+    core_rows,
+    hours_at,
+    hours_index,
+    iso,
+    maintenance_times,
+)
+from .trends import Prognosis, prognosis, segment_start
+
+
+def _latest_report(session: Session, aircraft_id: str) -> dict[str, Any] | None:
+    return session.scalar(
+        select(FlightReport.report)
+        .join(Flight, Flight.id == FlightReport.flight_id)
+        .where(Flight.aircraft_id == aircraft_id)
+        .order_by(Flight.start_utc.desc())
+        .limit(1)
+    )
+
+
+def sensor_limits(report: dict[str, Any] | None, sensor: str) -> list[tuple[str, float]]:
+    """The F_S tolerances ``[("degraded", x), ("failed", y)]`` of ``sensor`` in ``report``."""
+    if not report:
+        return []
+    tol = ((report.get("sensors") or {}).get(sensor) or {}).get("tolerances") or {}
+    out = []
+    for name in ("degraded", "failed"):
+        v = tol.get(f"F_S_{name}")
+        if isinstance(v, int | float):
+            out.append((name, float(v)))
+    return out
+
+
+def channel_limits(report: dict[str, Any] | None, channel: str) -> dict[str, float]:
+    if not report:
+        return {}
+    tol = ((report.get("channels") or {}).get(channel) or {}).get("tolerances") or {}
+    glob = report.get("tolerances") or {}
+    out = {}
+    for key in ("gamma2", "eta2_N", "beta_gross"):
+        v = tol.get(key, glob.get(key))
+        if isinstance(v, int | float):
+            out[key] = float(v)
+    return out
+
+
+def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
+    """Everything the aircraft page shows, in a few bulk queries."""
+    flights = list(
+        core_rows(
+            session,
+            select(
+                Flight.id,
+                Flight.flight_id,
+                Flight.start_utc,
+                Flight.duration_s,
+                Flight.status,
+                Flight.condition,
+                Flight.imu_serial,
+            )
+            .where(Flight.aircraft_id == aircraft.id)
+            .order_by(Flight.start_utc, Flight.id),
+        )
+    )
+    hours = hours_index(flights)
+    dur_h = {f.id: (f.duration_s or 0.0) / 3600.0 for f in flights}
+    total_hours = sum((f.duration_s or 0.0) for f in flights) / 3600.0
+    # flight id -> (name, flight hours before it) once, not once per stored metric value
+    info = {f.id: (f.flight_id, round(hours[f.id], 4)) for f in flights}
+    from navhealth.flights.models import FlightResult
+
+    states = {
+        (fid, name): state
+        for fid, name, state in core_rows(
+            session,
+            select(FlightResult.flight_id, FlightResult.name, FlightResult.state)
+            .join(Flight, Flight.id == FlightResult.flight_id)
+            .where(Flight.aircraft_id == aircraft.id),
+        )
+    }
+    series: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    rows = core_rows(
+        session,
+        select(MetricValue.flight_id, MetricValue.subject, MetricValue.metric, MetricValue.value)
+        .where(
+            MetricValue.aircraft_id == aircraft.id,
+            MetricValue.metric.in_(SENSOR_METRICS + CHANNEL_METRICS),
+        )
+        .order_by(MetricValue.start_utc, MetricValue.flight_id),
+    )
+    state_of = states.get
+    for fid, subject, metric, value in rows:
+        key = (subject, metric)
+        pts = series.get(key)
+        if pts is None:
+            pts = series[key] = []
+        name, h = info.get(fid) or (fid, 0.0)
+        pts.append(
+            {
+                "flight": fid,
+                "flight_id": name,
+                "flight_hours": h,
+                "value": value,
+                "state": state_of((fid, subject)),
+            }
+        )
+    tau_series = [
+        (s, series[(s, "identified.tau_s")]) for s in SENSORS if (s, "identified.tau_s") in series
+    ]
+    if tau_series:
+        cis = {
+            (fid, sensor): (lo, hi)
+            for fid, sensor, lo, hi in core_rows(
+                session,
+                select(
+                    IdentifiedParameter.flight_id,
+                    IdentifiedParameter.sensor,
+                    IdentifiedParameter.tau_ci_lo_s,
+                    IdentifiedParameter.tau_ci_hi_s,
+                )
+                .join(Flight, Flight.id == IdentifiedParameter.flight_id)
+                .where(Flight.aircraft_id == aircraft.id),
+            )
+        }
+        for s, pts in tau_series:
+            for p in pts:
+                p["lo"], p["hi"] = cis.get((p["flight"], s), (None, None))
+    report = _latest_report(session, aircraft.id)
+    model = _current_model(session, aircraft, report)
+    events = maintenance_times(session, [aircraft.id])[aircraft.id]
+    markers_imu, markers_gnss, maint_by_sensor = [], [], {}
+    for e in events:
+        h = round(hours_at(flights, e["at"]), 4)
+        if e["kind"] == "replacement":
+            m = {"hours": h, "kind": "replacement", "label": f"{e['unit']} {e['serial']}"}
+            (markers_imu if e["unit"] == "imu" else markers_gnss).append(m)
+        else:
+            m = {"hours": h, "kind": "maintenance", "label": "maintenance"}
+            maint_by_sensor.setdefault(e["sensor"], []).append(m)
+    sensors = []
+    for s in SENSORS:
+        kind, ax = s.split("_")
+        axis = (model.get(kind) or {}).get(ax) or {}
+        marks = markers_imu + maint_by_sensor.get(s, []) + maint_by_sensor.get(None, [])
+        fs = series.get((s, "F_S_max"), [])
+        start = segment_start([p["flight_hours"] for p in fs], [m["hours"] for m in markers_imu])
+        limits = sensor_limits(report, s)
+        top = max((v for _, v in limits), default=math.inf)
+        # a serviceable flight beyond the limits was explained by another sensor (affected_by):
+        # it is not this sensor's trend
+        seg = [
+            p
+            for p in fs[start:]
+            if not (p["state"] == "serviceable" and (p["value"] or 0.0) >= top)
+        ]
+        prog = prognosis(
+            [p["flight_hours"] + dur_h.get(p["flight"], 0.0) for p in seg],
+            [p["value"] for p in seg],
+            limits,
+        )
+        sensors.append(
+            {
+                "sensor": s,
+                "state": fs[-1]["state"] if fs else None,
+                "limits": limits,
+                "bias_sigma": axis.get("bias_sigma"),
+                "tau_s": axis.get("tau_s"),
+                "series": {m: series.get((s, m), []) for m in SENSOR_METRICS},
+                "markers": marks,
+                "prognosis": prog,
+                "segment_flights": len(seg),
+            }
+        )
+    channels = []
+    for c in sorted({subj for subj, _ in series} - set(SENSORS)):
+        channels.append(
+            {
+                "channel": c,
+                "limits": channel_limits(report, c),
+                "series": {m: series.get((c, m), []) for m in CHANNEL_METRICS},
+                "state": (series.get((c, "F_max")) or [{}])[-1].get("state"),
+                "markers": markers_gnss,
+            }
+        )
+    return {
+        "flights": [
+            {
+                "id": f.id,
+                "flight_id": f.flight_id,
+                "start_utc": iso(f.start_utc),
+                "duration_min": (f.duration_s or 0.0) / 60.0,
+                "status": f.status,
+                "condition": f.condition,
+                "imu_serial": f.imu_serial,
+            }
+            for f in reversed(flights)
+        ],
+        "total_hours": total_hours,
+        "sensors": sensors,
+        "channels": channels,
+        "advisories": advisories_of(session, aircraft=aircraft),
+        "versions": model_versions(session, aircraft=aircraft),
+        "pooled": pooled_of(session, aircraft=aircraft),
+        "units": [
+            {
+                "kind": u.kind,
+                "serial": u.serial,
+                "installed_at": iso(u.installed_at),
+                "removed_at": iso(u.removed_at),
+                "source": u.source,
+            }
+            for u in fleet.units(session, aircraft=aircraft)
+        ],
+    }
+
+
+def _current_model(
+    session: Session, aircraft: Aircraft, report: dict[str, Any] | None
+) -> dict[str, Any]:
+    v = fleet.current_model_version(session, aircraft_id=aircraft.id)
+    if v is not None:
+        return v.model
+    return (report or {}).get("model_used") or {}
+
+
+def advisories_of(session: Session, *, aircraft: Aircraft, limit: int = 50) -> list[dict]:
+    """The aircraft's advisories, newest flight first, with their actions."""
+    rows = session.execute(
+        select(Advisory, Flight.flight_id, Flight.start_utc)
+        .join(Flight, Flight.id == Advisory.flight_id)
+        .where(Flight.aircraft_id == aircraft.id)
+        .order_by(Flight.start_utc.desc(), Advisory.created_at)
+        .limit(limit)
+    ).all()
+    ids = [a.id for a, _, _ in rows]
+    actions: dict[str, list[dict]] = {}
+    if ids:
+        from navhealth.accounts.models import User
+
+        for act, username in session.execute(
+            select(AdvisoryAction, User.username)
+            .outerjoin(User, User.id == AdvisoryAction.user_id)
+            .where(AdvisoryAction.advisory_id.in_(ids))
+            .order_by(AdvisoryAction.created_at)
+        ):
+            actions.setdefault(act.advisory_id, []).append(
+                {
+                    "kind": act.kind,
+                    "note": act.note,
+                    "user": username,
+                    "at": iso(act.created_at),
+                }
+            )
+    return [
+        {
+            "id": a.id,
+            "flight": a.flight_id,
+            "flight_id": name,
+            "start_utc": iso(start),
+            "sensor": a.sensor,
+            "severity": a.severity,
+            "state": (a.data or {}).get("state"),
+            "text": a.text,
+            "actions": actions.get(a.id, []),
+            "open": not actions.get(a.id),
+        }
+        for a, name, start in rows
+    ]
+
+
+def model_versions(session: Session, *, aircraft: Aircraft) -> list[dict[str, Any]]:
+    out = []
+    for v in session.scalars(
+        select(SensorModelVersion)
+        .where(SensorModelVersion.aircraft_id == aircraft.id)
+        .order_by(SensorModelVersion.version.desc())
+    ):
+        prov = v.provenance or {}
+        out.append(
+            {
+                "version": v.version,
+                "source": v.source,
+                "created_at": iso(v.created_at),
+                "adopted": prov.get("adopted") or [],
+                "n_flights": len(prov.get("flights") or []),
+                "unit_serial": prov.get("unit_serial"),
+                "flight": v.created_from_flight_id,
+            }
+        )
+    return out
+
+
+def pooled_of(session: Session, *, aircraft: Aircraft) -> list[dict[str, Any]]:
+    return [
+        {
+            "sensor": p.sensor,
+            "unit_serial": p.unit_serial,
+            "n_flights": p.n_flights,
+            "tau_s": p.tau_s,
+            "sigma": p.sigma,
+            "tau_ci_s": [p.tau_ci_lo_s, p.tau_ci_hi_s],
+            "updated_at": iso(p.updated_at),
+        }
+        for p in session.scalars(
+            select(PooledIdentification)
+            .where(PooledIdentification.aircraft_id == aircraft.id)
+            .order_by(PooledIdentification.unit_serial, PooledIdentification.sensor)
+        )
+    ]
+
+
+def prognosis_text(p: Prognosis, t: Any, state_name: Any) -> str:
+    """The prognosis sentence in the page's language."""
+    if p.status == "to_limit" and p.hours is not None:
+        limit = state_name(p.limit_name)
+        if p.hours_hi is None or p.hours_hi == float("inf"):
+            return t("to_limit_open", h=_fmt_h(p.hours), limit=limit)
+        return t(
+            "to_limit",
+            h=_fmt_h(p.hours),
+            limit=limit,
+            lo=_fmt_h(p.hours_lo or 0.0),
+            hi=_fmt_h(p.hours_hi),
+        )
+    if p.status == "beyond":
+        return t("beyond_limit", limit=state_name(p.limit_name))
+    if p.status == "too_few":
+        return t("too_few")
+    return t("no_trend")
+
+
+def _fmt_h(h: float) -> str:
+    return f"{h:.0f}" if h >= 10 else f"{h:.1f}"

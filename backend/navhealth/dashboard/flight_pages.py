@@ -1,0 +1,98 @@
+"""Dashboard flight page: decision table, stored series figures, report and log downloads."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from fastapi import APIRouter, Request
+from fastapi.responses import FileResponse, Response
+
+from navhealth.accounts import deps
+from navhealth.errors import NotFound
+from navhealth.flights import service as flights_service
+from navhealth.sensor_model import SENSORS
+
+from .figures import flight_figures, series_from_stored
+from .flight_queries import flight_view
+from .web import Page, current_page, error_page, render, secure, to_login
+
+router = APIRouter(include_in_schema=False)
+
+
+# --- flight ------------------------------------------------------------------------------------
+
+
+def _flight_or_404(request: Request, session: Any, page: Page, flight_id: str) -> Any:
+    try:
+        return flights_service.get_flight(session, org_id=page.user.org_id, flight_id=flight_id)
+    except NotFound:
+        return None
+
+
+@router.get("/flights/{flight_id}")
+def flight_page(flight_id: str, request: Request, session: deps.DbSession) -> Response:
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
+    flight = _flight_or_404(request, session, page, flight_id)
+    if flight is None:
+        return error_page(request, page, 404, f"no flight {flight_id!r}")
+    view = flight_view(session, flight=flight)
+    figures: dict[str, Any] = {}
+    if view["report"] and view["columns"]:
+        figures = flight_figures(series_from_stored(view["columns"], view["report"]))
+    groups = {
+        "sensors": [
+            (s, [figures.get(f"estimate_{s}"), figures.get(f"statistics_{s}")])
+            for s in SENSORS
+            if f"estimate_{s}" in figures
+        ],
+        "channels": [(k[8:], f) for k, f in figures.items() if k.startswith("channel_")],
+        "acf": [
+            (s, figures.get(f"correlation_{s}")) for s in SENSORS if f"correlation_{s}" in figures
+        ],
+    }
+    return render(request, "flight.html", page, flight=flight, view=view, groups=groups)
+
+
+@router.get("/flights/{flight_id}/report.json")
+def flight_report(flight_id: str, request: Request, session: deps.DbSession) -> Response:
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
+    flight = _flight_or_404(request, session, page, flight_id)
+    if flight is None:
+        return error_page(request, page, 404, f"no flight {flight_id!r}")
+    report = flight_view(session, flight=flight)["report"]
+    if report is None:
+        return error_page(request, page, 404, "no report yet")
+    name = f"{flight.tail}_{flight.flight_id}_report.json"
+    return secure(
+        Response(
+            json.dumps(report, ensure_ascii=False, indent=1),
+            media_type="application/json",
+            headers={"Content-Disposition": f'attachment; filename="{name}"'},
+        )
+    )
+
+
+@router.get("/flights/{flight_id}/log")
+def flight_log(flight_id: str, request: Request, session: deps.DbSession) -> Response:
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
+    flight = _flight_or_404(request, session, page, flight_id)
+    if flight is None:
+        return error_page(request, page, 404, f"no flight {flight_id!r}")
+    path = request.app.state.store.path_for(flight.sha256)
+    if not path.is_file():
+        return error_page(request, page, 404, "raw log missing from the store")
+    ext = ".zip" if flight.format in ("navhealth-v1", "unknown") else ""
+    return secure(
+        FileResponse(
+            path,
+            media_type="application/octet-stream",
+            filename=f"{flight.tail}_{flight.flight_id}{ext}",
+        )
+    )

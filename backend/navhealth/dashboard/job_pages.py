@@ -1,0 +1,155 @@
+"""Dashboard upload page (files, history, job polling) and the jobs page (retry)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+from fastapi.responses import JSONResponse, RedirectResponse, Response
+from starlette.concurrency import run_in_threadpool
+
+from navhealth.accounts import deps
+from navhealth.errors import NavHealthError, NotFound
+from navhealth.flights import service as flights_service
+
+from .actions import retry_job
+from .flight_queries import jobs_rows
+from .upload_history import record_rejection, upload_history
+from .web import check_form, current_page, error_page, render, secure, to_login
+
+router = APIRouter(include_in_schema=False)
+
+
+# --- upload ------------------------------------------------------------------------------------
+
+
+@router.get("/upload")
+def upload_page(request: Request, session: deps.DbSession) -> Response:
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
+    history = upload_history(
+        session, org_id=page.user.org_id, data_dir=request.app.state.settings.data_dir
+    )
+    return render(request, "upload.html", page, history=history)
+
+
+@router.post("/upload/file")
+async def upload_file(request: Request, session: deps.DbSession) -> Response:
+    """One file from the upload page: the upload API's path, plus the history of rejections."""
+    from navhealth.flights.upload import receive_upload
+
+    page = current_page(request, session)
+    if page is None:
+        return secure(JSONResponse({"error": "unauthorized"}, status_code=401))
+    app = request.app
+    settings = app.state.settings
+    filename = request.headers.get("x-file-name", "")[:200] or "upload"
+    size = request.headers.get("content-length")
+    try:
+        deps.check_csrf(request, settings, request.headers.get("x-csrf-token"))
+        deps.require(page.principal, "upload")
+        upload, fields = await receive_upload(
+            request.headers, request.stream(), app.state.store, settings.max_upload_bytes
+        )
+        app.state.metrics.upload_bytes.inc(upload.size)
+        outcome = await run_in_threadpool(
+            flights_service.register_upload,
+            session,
+            org_id=page.user.org_id,
+            store=app.state.store,
+            upload=upload,
+            fields=fields,
+            idempotency_key=None,
+            uploaded_by=page.user.id,
+            max_attempts=settings.max_attempts,
+            dispatch=app.state.dispatch,
+        )
+    except NavHealthError as exc:
+        session.rollback()
+        app.state.metrics.uploads.labels("rejected").inc()
+        if exc.status != 403:
+            record_rejection(
+                settings.data_dir,
+                org_id=page.user.org_id,
+                username=page.user.username,
+                filename=filename,
+                size=int(size) if size and size.isdigit() else None,
+                status=exc.status,
+                detail=exc.detail,
+                problems=exc.extra.get("problems") or [],
+            )
+        return secure(JSONResponse(exc.body(), status_code=exc.status))
+    app.state.metrics.uploads.labels("created" if outcome.created else "duplicate").inc()
+    return secure(
+        JSONResponse(
+            {
+                "flight": outcome.flight.id,
+                "job": outcome.job.id,
+                "duplicate": not outcome.created,
+                "tail": outcome.flight.tail,
+                "flight_id": outcome.flight.flight_id,
+            },
+            status_code=202 if outcome.created else 200,
+        )
+    )
+
+
+@router.get("/jobs/{job_id}/status")
+def job_status(job_id: str, request: Request, session: deps.DbSession) -> Response:
+    """A job's state for the upload page's polling (session only)."""
+    page = current_page(request, session)
+    if page is None:
+        return secure(JSONResponse({"error": "unauthorized"}, status_code=401))
+    try:
+        job = flights_service.get_job(session, org_id=page.user.org_id, job_id=job_id)
+    except NotFound as exc:
+        return secure(JSONResponse(exc.body(), status_code=404))
+    return secure(
+        JSONResponse(
+            {
+                "id": job.id,
+                "flight": job.flight_id,
+                "status": job.status,
+                "progress": job.progress or 0.0,
+                "stage": job.stage,
+                "error": job.error,
+            }
+        )
+    )
+
+
+# --- jobs --------------------------------------------------------------------------------------
+
+
+@router.get("/jobs")
+def jobs_page(request: Request, session: deps.DbSession, status: str | None = None) -> Response:
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
+    rows = jobs_rows(session, org_id=page.user.org_id)
+    counts: dict[str, int] = {}
+    for r in rows:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    if status:
+        rows = [r for r in rows if r["status"] == status]
+    return render(request, "jobs.html", page, rows=rows, counts=counts, status=status)
+
+
+@router.post("/jobs/{job_id}/retry")
+async def job_retry(job_id: str, request: Request, session: deps.DbSession) -> Response:
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
+    form = await request.form()
+    try:
+        check_form(request, page, form, "admin")
+        retry_job(
+            session,
+            org_id=page.user.org_id,
+            job_id=job_id,
+            max_attempts=request.app.state.settings.max_attempts,
+            dispatch=request.app.state.dispatch,
+        )
+    except NavHealthError as exc:
+        session.rollback()
+        return error_page(request, page, exc.status, exc.detail)
+    return secure(RedirectResponse("/jobs", status_code=303))
