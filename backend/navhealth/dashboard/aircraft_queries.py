@@ -3,7 +3,6 @@ sensor-model versions, pooled identifications and installed units."""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from sqlalchemy import select
@@ -30,7 +29,8 @@ from .query_common import (
     iso,
     maintenance_times,
 )
-from .trends import Prognosis, prognosis, segment_start
+from .sensor_trends import TOLERANCE_METRICS, flight_verdicts, mark_sensor_points, sensor_prognosis
+from .trends import Prognosis, format_hours
 
 
 def _latest_report(session: Session, aircraft_id: str) -> dict[str, Any] | None:
@@ -92,41 +92,36 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
     total_hours = sum((f.duration_s or 0.0) for f in flights) / 3600.0
     # flight id -> (name, flight hours before it) once, not once per stored metric value
     info = {f.id: (f.flight_id, round(hours[f.id], 4)) for f in flights}
-    from navhealth.flights.models import FlightResult
-
-    states = {
-        (fid, name): state
-        for fid, name, state in core_rows(
-            session,
-            select(FlightResult.flight_id, FlightResult.name, FlightResult.state)
-            .join(Flight, Flight.id == FlightResult.flight_id)
-            .where(Flight.aircraft_id == aircraft.id),
-        )
-    }
+    verdicts = flight_verdicts(session, Flight.aircraft_id == aircraft.id)
     series: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    tolerances: dict[tuple[str, str], dict[str, float | None]] = {}
     rows = core_rows(
         session,
         select(MetricValue.flight_id, MetricValue.subject, MetricValue.metric, MetricValue.value)
         .where(
             MetricValue.aircraft_id == aircraft.id,
-            MetricValue.metric.in_(SENSOR_METRICS + CHANNEL_METRICS),
+            MetricValue.metric.in_(SENSOR_METRICS + CHANNEL_METRICS + tuple(TOLERANCE_METRICS)),
         )
         .order_by(MetricValue.start_utc, MetricValue.flight_id),
     )
-    state_of = states.get
     for fid, subject, metric, value in rows:
+        tol_name = TOLERANCE_METRICS.get(metric)
+        if tol_name is not None:
+            tolerances.setdefault((fid, subject), {})[tol_name] = value
+            continue
         key = (subject, metric)
         pts = series.get(key)
         if pts is None:
             pts = series[key] = []
         name, h = info.get(fid) or (fid, 0.0)
+        v = verdicts.get((fid, subject))
         pts.append(
             {
                 "flight": fid,
                 "flight_id": name,
                 "flight_hours": h,
                 "value": value,
-                "state": state_of((fid, subject)),
+                "state": v.state if v else None,
             }
         )
     tau_series = [
@@ -167,33 +162,28 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
         kind, ax = s.split("_")
         axis = (model.get(kind) or {}).get(ax) or {}
         marks = markers_imu + maint_by_sensor.get(s, []) + maint_by_sensor.get(None, [])
-        fs = series.get((s, "F_S_max"), [])
-        start = segment_start([p["flight_hours"] for p in fs], [m["hours"] for m in markers_imu])
         limits = sensor_limits(report, s)
-        top = max((v for _, v in limits), default=math.inf)
-        # a serviceable flight beyond the limits was explained by another sensor (affected_by):
-        # it is not this sensor's trend
-        seg = [
-            p
-            for p in fs[start:]
-            if not (p["state"] == "serviceable" and (p["value"] or 0.0) >= top)
-        ]
-        prog = prognosis(
-            [p["flight_hours"] + dur_h.get(p["flight"], 0.0) for p in seg],
-            [p["value"] for p in seg],
-            limits,
+        sensor_series = {m: series.get((s, m), []) for m in SENSOR_METRICS}
+        mark_sensor_points(
+            sensor_series, sensor=s, verdicts=verdicts, tolerances=tolerances, limits=limits
+        )
+        fs = sensor_series["F_S_max"]
+        prog, n_seg = sensor_prognosis(
+            fs, breaks=[m["hours"] for m in markers_imu], limits=limits, duration_h=dur_h
         )
         sensors.append(
             {
                 "sensor": s,
                 "state": fs[-1]["state"] if fs else None,
+                "level": fs[-1]["level"] if fs else None,
+                "relation": fs[-1]["relation"] if fs else None,
                 "limits": limits,
                 "bias_sigma": axis.get("bias_sigma"),
                 "tau_s": axis.get("tau_s"),
-                "series": {m: series.get((s, m), []) for m in SENSOR_METRICS},
+                "series": sensor_series,
                 "markers": marks,
                 "prognosis": prog,
-                "segment_flights": len(seg),
+                "segment_flights": n_seg,
             }
         )
     channels = []
@@ -339,20 +329,16 @@ def prognosis_text(p: Prognosis, t: Any, state_name: Any) -> str:
     if p.status == "to_limit" and p.hours is not None:
         limit = state_name(p.limit_name)
         if p.hours_hi is None or p.hours_hi == float("inf"):
-            return t("to_limit_open", h=_fmt_h(p.hours), limit=limit)
+            return t("to_limit_open", h=format_hours(p.hours), limit=limit)
         return t(
             "to_limit",
-            h=_fmt_h(p.hours),
+            h=format_hours(p.hours),
             limit=limit,
-            lo=_fmt_h(p.hours_lo or 0.0),
-            hi=_fmt_h(p.hours_hi),
+            lo=format_hours(p.hours_lo or 0.0),
+            hi=format_hours(p.hours_hi),
         )
     if p.status == "beyond":
         return t("beyond_limit", limit=state_name(p.limit_name))
     if p.status == "too_few":
         return t("too_few")
     return t("no_trend")
-
-
-def _fmt_h(h: float) -> str:
-    return f"{h:.0f}" if h >= 10 else f"{h:.1f}"

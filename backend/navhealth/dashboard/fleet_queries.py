@@ -1,7 +1,15 @@
-"""The fleet overview's rows: one per aircraft of an organisation, in bulk queries."""
+"""The fleet overview's rows: one per aircraft of an organisation, in bulk queries.
+
+Rows come worst first: by condition (failed, degraded, serviceable, then tails not yet
+analysed), then by the hours to the nearest tolerance of any sensor's F_S prognosis (the
+aircraft page's own prognosis, :func:`.sensor_trends.sensor_prognosis`; a tail without one
+after those with one), then by tail. ``open_advisories`` counts every advisory of the tail's
+flights that nobody has acknowledged or acted on, whichever flight raised it.
+"""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from sqlalchemy import func, select
@@ -9,13 +17,20 @@ from sqlalchemy.orm import Session
 
 from navhealth.fleet.models import Aircraft
 from navhealth.flights.models import Advisory, AdvisoryAction, Flight, MetricValue
+from navhealth.sensor_model import SENSORS
 
-from .query_common import GLYPH_FLIGHTS, STATE_ORDER, iso, maintenance_times
-from .trends import sparkline
+from .query_common import GLYPH_FLIGHTS, STATE_ORDER, core_rows, hours_at, iso, maintenance_times
+from .sensor_trends import TOLERANCE_METRICS, flight_verdicts, sensor_prognosis
+from .trends import Prognosis, format_hours, sparkline
 
 
 def fleet_rows(session: Session, *, org_id: str) -> list[dict[str, Any]]:
-    """One row per aircraft of the organisation for the fleet overview."""
+    """One row per aircraft of the organisation for the fleet overview, worst first.
+
+    Each row carries ``open_advisories`` (every unacknowledged advisory of the tail) and
+    ``due`` (the nearest limit: ``{"hours", "hours_text", "limit", "sensor", "status"}``, or
+    None when no sensor's prognosis reaches one).
+    """
     aircraft = session.scalars(
         select(Aircraft).where(Aircraft.org_id == org_id).order_by(Aircraft.tail)
     ).all()
@@ -47,8 +62,9 @@ def fleet_rows(session: Session, *, org_id: str) -> list[dict[str, Any]]:
     for ac, fl in by_ac.items():
         done = [f for f in fl if f.status == "analyzed"]
         latest[ac] = done[-1] if done else None
-    open_counts = open_advisory_counts(session, [f.id for f in latest.values() if f is not None])
+    open_counts = open_advisory_counts(session, org_id=org_id)
     maint = maintenance_times(session, ids)
+    due = nearest_limits(session, org_id=org_id, flights=by_ac, events=maint)
     rows = []
     for a in aircraft:
         fl = by_ac.get(a.id, [])
@@ -71,25 +87,121 @@ def fleet_rows(session: Session, *, org_id: str) -> list[dict[str, Any]]:
                 "last_flight": last.id if last else None,
                 "last_flight_name": last.flight_id if last else None,
                 "last_flight_utc": iso(last.start_utc) if last else None,
-                "open_advisories": open_counts.get(lat.id, 0) if lat else 0,
+                "open_advisories": open_counts.get(a.id, 0),
+                "due": due.get(a.id),
                 "hours_since_maintenance": hours,
                 "maintenance_recorded": since is not None,
                 "glyph": sparkline(glyph_vals),
                 "glyph_last": glyph_vals[-1] if glyph_vals else None,
             }
         )
+    rows.sort(key=_worst_first)
     return rows
 
 
-def open_advisory_counts(session: Session, flight_ids: list[str]) -> dict[str, int]:
-    """Flight id -> advisories with no acknowledgement or maintenance action yet."""
-    if not flight_ids:
-        return {}
+def _worst_first(row: dict[str, Any]) -> tuple[int, float, str]:
+    due = row["due"]
+    return (-row["condition_rank"], due["hours"] if due else math.inf, row["tail"])
+
+
+def open_advisory_counts(session: Session, *, org_id: str) -> dict[str, int]:
+    """Aircraft id -> advisories of its flights with no acknowledgement or action yet."""
     acted = select(AdvisoryAction.advisory_id)
     return dict(
         session.execute(
-            select(Advisory.flight_id, func.count())
-            .where(Advisory.flight_id.in_(flight_ids), Advisory.id.not_in(acted))
-            .group_by(Advisory.flight_id)
+            select(Flight.aircraft_id, func.count())
+            .select_from(Advisory)
+            .join(Flight, Flight.id == Advisory.flight_id)
+            .where(Flight.org_id == org_id, Advisory.id.not_in(acted))
+            .group_by(Flight.aircraft_id)
         ).all()
     )
+
+
+def nearest_limits(
+    session: Session,
+    *,
+    org_id: str,
+    flights: dict[str, list[Any]],
+    events: dict[str, list[dict]],
+) -> dict[str, dict[str, Any]]:
+    """Aircraft id -> the sensor prognosis nearest to a tolerance (see :func:`fleet_rows`).
+
+    The same prognosis as the aircraft page's: per sensor, F_S max over the current IMU's
+    flights, the flights another sensor explains left out, against the tolerances of the
+    latest flight that stored them.
+    """
+    ids = list(flights)
+    if not ids:
+        return {}
+    info = {}
+    for fl in flights.values():
+        acc = 0.0
+        for f in fl:
+            info[f.id] = (acc, (f.duration_s or 0.0) / 3600.0)
+            acc += (f.duration_s or 0.0) / 3600.0
+    relations = flight_verdicts(session, Flight.org_id == org_id, related_only=True)
+    series: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    limits: dict[tuple[str, str], dict[str, float]] = {}
+    rows = core_rows(
+        session,
+        select(
+            MetricValue.aircraft_id,
+            MetricValue.flight_id,
+            MetricValue.subject,
+            MetricValue.metric,
+            MetricValue.value,
+        )
+        .where(
+            MetricValue.aircraft_id.in_(ids),
+            MetricValue.subject.in_(SENSORS),
+            MetricValue.metric.in_(("F_S_max", *TOLERANCE_METRICS)),
+        )
+        .order_by(MetricValue.start_utc, MetricValue.flight_id),
+    )
+    for ac, fid, sensor, metric, value in rows:
+        tol = TOLERANCE_METRICS.get(metric)
+        if tol is not None:
+            if value is not None:  # the latest flight's tolerances win (rows in time order)
+                limits.setdefault((ac, sensor), {})[tol] = value
+            continue
+        v = relations.get((fid, sensor))
+        before, _ = info.get(fid, (0.0, 0.0))
+        series.setdefault((ac, sensor), []).append(
+            {
+                "flight": fid,
+                "flight_hours": before,
+                "value": value,
+                "relation": v.relation if v else None,
+            }
+        )
+    duration_h = {fid: d for fid, (_, d) in info.items()}
+    out: dict[str, dict[str, Any]] = {}
+    for (ac, sensor), pts in series.items():
+        lim = sorted(limits.get((ac, sensor), {}).items(), key=lambda kv: kv[1])
+        breaks = [
+            hours_at(flights[ac], e["at"])
+            for e in events.get(ac, [])
+            if e["kind"] == "replacement" and e.get("unit") == "imu"
+        ]
+        prog, _ = sensor_prognosis(pts, breaks=breaks, limits=lim, duration_h=duration_h)
+        cand = _due(prog, sensor)
+        if cand is not None and (ac not in out or cand["hours"] < out[ac]["hours"]):
+            out[ac] = cand
+    return out
+
+
+def _due(prog: Prognosis, sensor: str) -> dict[str, Any] | None:
+    if prog.status == "to_limit" and prog.hours is not None:
+        hours = prog.hours
+    elif prog.status == "beyond":
+        hours = 0.0
+    else:
+        return None
+    return {
+        "hours": hours,
+        "hours_text": format_hours(hours),
+        "limit": prog.limit_name,
+        "sensor": sensor,
+        "status": prog.status,
+    }

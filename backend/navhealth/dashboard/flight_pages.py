@@ -13,8 +13,11 @@ from navhealth.errors import NotFound
 from navhealth.flights import service as flights_service
 from navhealth.sensor_model import SENSORS
 
+from .aircraft_figures import relation_text
+from .evidence import evidence_lines, tolerance_rows
 from .figures import flight_figures, series_from_stored
 from .flight_queries import flight_view
+from .i18n import state_name, translator
 from .web import Page, current_page, error_page, render, secure, to_login
 
 router = APIRouter(include_in_schema=False)
@@ -39,6 +42,15 @@ def flight_page(flight_id: str, request: Request, session: deps.DbSession) -> Re
     if flight is None:
         return error_page(request, page, 404, f"no flight {flight_id!r}")
     view = flight_view(session, flight=flight)
+    t = translator(page.lang)
+
+    def state(s: str | None) -> str:
+        return state_name(page.lang, s)
+
+    for d in view["decisions"]:
+        d["evidence_lines"] = evidence_lines(d["evidence"], t, state)
+        d["tolerance_rows"] = tolerance_rows(d["tolerances"], state)
+        d["relation_text"] = relation_text(d["relation"], t)
     figures: dict[str, Any] = {}
     if view["report"] and view["columns"]:
         figures = flight_figures(series_from_stored(view["columns"], view["report"]))

@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session
 from navhealth.flights import service as flights_service
 from navhealth.flights.models import Flight, FlightReport, FlightSeries, Job
 
+from .point_states import relation_of
 from .query_common import iso
 
 
@@ -34,15 +35,17 @@ def flight_view(session: Session, *, flight: Flight) -> dict[str, Any]:
                 "kind": "sensor",
                 "name": name,
                 "state": e.get("state"),
+                # i18n key -> value
                 "stats": {
-                    "β_S max": e.get("beta_S_max"),
-                    "F_S max": e.get("F_S_max"),
-                    "first violation [s]": e.get("first_violation_s"),
-                    "onset (estimate) [s]": e.get("onset_s"),
+                    "stat_beta_s_max": e.get("beta_S_max"),
+                    "stat_fs_max": e.get("F_S_max"),
+                    "stat_first_violation": e.get("first_violation_s"),
+                    "stat_onset": e.get("onset_s"),
                 },
                 "tolerances": e.get("tolerances") or {},
                 "evidence": e.get("evidence") or [],
                 "affected_by": e.get("affected_by"),
+                "relation": relation_of(e.get("affected_by"), e.get("secondary_to")),
                 "ambiguous": e.get("ambiguous"),
                 "identified": e.get("identified"),
                 "identified_reason": e.get("identified_reason"),
@@ -55,9 +58,9 @@ def flight_view(session: Session, *, flight: Flight) -> dict[str, Any]:
                 "name": name,
                 "state": e.get("state"),
                 "stats": {
-                    "β max": e.get("beta_max"),
-                    "F max": e.get("F_max"),
-                    "β exceed fraction": e.get("beta_exceed_fraction"),
+                    "stat_beta_max": e.get("beta_max"),
+                    "stat_f_max": e.get("F_max"),
+                    "stat_beta_exceed": e.get("beta_exceed_fraction"),
                 },
                 "tolerances": {
                     k: v
@@ -66,6 +69,7 @@ def flight_view(session: Session, *, flight: Flight) -> dict[str, Any]:
                 },
                 "evidence": [],
                 "affected_by": None,
+                "relation": None,
                 "ambiguous": None,
                 "identified": None,
                 "identified_reason": None,

@@ -1,12 +1,19 @@
 """Dashboard strings in English and Russian (the method's home); state names of DESIGN §3.
 
 ``translator(lang)`` returns ``t(key, **fmt)``; an unknown key falls back to English and then
-to the key itself, so a missing translation shows up as readable text, never as an error.
+to the key itself, so a missing translation shows up as readable text, never as an error
+(the dashboard tests fail on any English left on a Russian page). A string may be a tuple of
+plural forms, chosen by the ``n`` argument with the language's rule (:func:`plural_form`):
+``t("n_flights", n=5)`` is "5 полётов". The catalogs are :mod:`.strings_en` and
+:mod:`.strings_ru`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+
+from .strings_en import EN
+from .strings_ru import RU
 
 LANGS = ("en", "ru")
 DEFAULT_LANG = "en"
@@ -16,234 +23,39 @@ STATES = {
     "ru": {"serviceable": "исправен", "degraded": "работоспособен", "failed": "неисправен"},
 }
 
-_EN = {
-    "app": "NavHealth",
-    "fleet": "Fleet",
-    "upload": "Upload",
-    "jobs": "Jobs",
-    "admin": "Admin",
-    "sign_in": "Sign in",
-    "sign_out": "Sign out",
-    "username": "Username",
-    "password": "Password",
-    "wrong_login": "Wrong username or password.",
-    "signed_in_as": "Signed in as {user} ({role})",
-    "tail": "Tail",
-    "type": "Type",
-    "condition": "Condition",
-    "open_advisories": "Open advisories",
-    "last_flight": "Last flight",
-    "hours_since_maint": "Flight hours since maintenance",
-    "trend": "Trend",
-    "flights": "Flights",
-    "filter": "Filter…",
-    "no_data": "no analysed flight yet",
-    "not_analysed": "not analysed",
-    "sensor": "Sensor",
-    "state": "State",
-    "prognosis": "Prognosis",
-    "to_limit": "≈ {h} flight hours to the {limit} limit (95 %: {lo}–{hi} h)",
-    "to_limit_open": "≈ {h} flight hours to the {limit} limit (95 %: no upper bound)",
-    "no_trend": "no trend",
-    "beyond_limit": "beyond the {limit} limit",
-    "too_few": "too few flights for a trend",
-    "advisories": "Advisories",
-    "severity": "Severity",
-    "text": "Text",
-    "actions": "Actions",
-    "acknowledge": "Acknowledge",
-    "record_maintenance": "Record maintenance action",
-    "note": "Note",
-    "replaced_serial": "Replaced unit: new IMU serial (optional)",
-    "acknowledged_by": "acknowledged",
-    "maintenance_done": "maintenance recorded",
-    "model_history": "Sensor-model versions",
-    "version": "Version",
-    "source": "Source",
-    "adopted": "Adopted",
-    "from_flights": "Identified from flights",
-    "units": "Installed units",
-    "serial": "Serial",
-    "installed": "Installed",
-    "removed": "Removed",
-    "trends": "Trends over flights",
-    "export_csv": "CSV",
-    "flight": "Flight",
-    "duration": "Duration",
-    "start": "Start (UTC)",
-    "status": "Status",
-    "decisions": "Decision table",
-    "evidence": "Evidence",
-    "channel": "Channel",
-    "download_report": "Report JSON",
-    "download_log": "Original log",
-    "print": "Print",
-    "figures_sensors": "Sensor errors and backward statistics",
-    "figures_channels": "Forward channel statistics",
-    "figures_acf": "Correlation functions",
-    "figures_note": "Stored 1 s series: β and β_S are the maximum of each second, so no "
-    "exceedance is hidden; the estimate is the smoothed mean per second.",
-    "drop_here": "Drop flight logs here, or choose files",
-    "choose": "Choose files",
-    "upload_history": "Upload history",
-    "file": "File",
-    "outcome": "Outcome",
-    "problems": "Problems",
-    "when": "When",
-    "by": "By",
-    "job": "Job",
-    "progress": "Progress",
-    "stage": "Stage",
-    "error": "Error",
-    "retry": "Retry",
-    "attempts": "Attempts",
-    "result": "Result",
-    "users": "Users",
-    "role": "Role",
-    "create_user": "Create user",
-    "api_keys": "API keys",
-    "create_key": "Create API key",
-    "name": "Name",
-    "scopes": "Scopes",
-    "revoke": "Revoke",
-    "revoked": "revoked",
-    "new_key_once": "New API key (shown once, copy it now):",
-    "aircraft": "Aircraft",
-    "add_aircraft": "Add aircraft",
-    "forbidden": "You may not do this.",
-    "not_found": "Not found.",
-    "language": "Язык: русский",
-    "accepted": "accepted",
-    "duplicate": "already uploaded",
-    "rejected": "rejected",
-    "queued": "queued",
-    "running": "running",
-    "succeeded": "succeeded",
-    "open_flight": "open flight",
-    "replacement": "unit replaced",
-    "maintenance": "maintenance",
-    "tolerance": "tolerance",
-    "no_jobs": "No jobs.",
-    "none": "none",
-    "read_only": "Read-only access: viewers cannot acknowledge or record actions.",
-}
+STRINGS = {"en": EN, "ru": RU}
 
-_RU = {
-    "fleet": "Парк",
-    "upload": "Загрузка",
-    "jobs": "Задания",
-    "admin": "Администрирование",
-    "sign_in": "Войти",
-    "sign_out": "Выйти",
-    "username": "Имя пользователя",
-    "password": "Пароль",
-    "wrong_login": "Неверное имя пользователя или пароль.",
-    "signed_in_as": "Вход выполнен: {user} ({role})",
-    "tail": "Борт",
-    "type": "Тип",
-    "condition": "Состояние",
-    "open_advisories": "Открытые рекомендации",
-    "last_flight": "Последний полёт",
-    "hours_since_maint": "Налёт после обслуживания, ч",
-    "trend": "Тренд",
-    "flights": "Полёты",
-    "filter": "Фильтр…",
-    "no_data": "нет проанализированных полётов",
-    "not_analysed": "не проанализирован",
-    "sensor": "Датчик",
-    "state": "Состояние",
-    "prognosis": "Прогноз",
-    "to_limit": "≈ {h} ч налёта до допуска «{limit}» (95 %: {lo}–{hi} ч)",
-    "to_limit_open": "≈ {h} ч налёта до допуска «{limit}» (95 %: без верхней границы)",
-    "no_trend": "тренда нет",
-    "beyond_limit": "за пределом допуска «{limit}»",
-    "too_few": "мало полётов для тренда",
-    "advisories": "Рекомендации",
-    "severity": "Важность",
-    "text": "Текст",
-    "actions": "Действия",
-    "acknowledge": "Принять к сведению",
-    "record_maintenance": "Записать работы ТО",
-    "note": "Примечание",
-    "replaced_serial": "Замена блока: новый серийный номер БИНС (необязательно)",
-    "acknowledged_by": "принято к сведению",
-    "maintenance_done": "работы ТО записаны",
-    "model_history": "Версии модели датчиков",
-    "version": "Версия",
-    "source": "Источник",
-    "adopted": "Принята",
-    "from_flights": "Идентифицирована по полётам",
-    "units": "Установленные блоки",
-    "serial": "Серийный номер",
-    "installed": "Установлен",
-    "removed": "Снят",
-    "trends": "Тренды по полётам",
-    "flight": "Полёт",
-    "duration": "Длительность",
-    "start": "Начало (UTC)",
-    "status": "Статус",
-    "decisions": "Таблица решений",
-    "evidence": "Обоснование",
-    "channel": "Канал",
-    "download_report": "Отчёт JSON",
-    "download_log": "Исходная запись",
-    "print": "Печать",
-    "figures_sensors": "Ошибки датчиков и статистики обратного прохода",
-    "figures_channels": "Статистики каналов прямого прохода",
-    "figures_acf": "Корреляционные функции",
-    "figures_note": "Хранимые ряды с шагом 1 с: β и β_S — максимум за секунду, превышения не "
-    "скрываются; оценка — среднее сглаженной оценки за секунду.",
-    "drop_here": "Перетащите сюда записи полётов или выберите файлы",
-    "choose": "Выбрать файлы",
-    "upload_history": "История загрузок",
-    "file": "Файл",
-    "outcome": "Итог",
-    "problems": "Замечания",
-    "when": "Когда",
-    "by": "Кто",
-    "job": "Задание",
-    "progress": "Ход",
-    "stage": "Этап",
-    "error": "Ошибка",
-    "retry": "Повторить",
-    "attempts": "Попытки",
-    "result": "Результат",
-    "users": "Пользователи",
-    "role": "Роль",
-    "create_user": "Создать пользователя",
-    "api_keys": "Ключи API",
-    "create_key": "Создать ключ API",
-    "name": "Имя",
-    "scopes": "Права",
-    "revoke": "Отозвать",
-    "revoked": "отозван",
-    "new_key_once": "Новый ключ API (показывается один раз, скопируйте его):",
-    "aircraft": "Воздушные суда",
-    "add_aircraft": "Добавить ВС",
-    "forbidden": "Это действие вам не разрешено.",
-    "not_found": "Не найдено.",
-    "language": "Language: English",
-    "accepted": "принят",
-    "duplicate": "уже загружен",
-    "rejected": "отклонён",
-    "queued": "в очереди",
-    "running": "выполняется",
-    "succeeded": "выполнено",
-    "open_flight": "открыть полёт",
-    "replacement": "замена блока",
-    "maintenance": "ТО",
-    "tolerance": "допуск",
-    "no_jobs": "Заданий нет.",
-    "none": "нет",
-    "read_only": "Доступ только для чтения: наблюдатель не может подтверждать и записывать работы.",
-}
-
-STRINGS = {"en": _EN, "ru": _RU}
+__all__ = [
+    "DEFAULT_LANG",
+    "LANGS",
+    "STRINGS",
+    "normalize_lang",
+    "plural_form",
+    "state_name",
+    "translator",
+]
 
 
 def normalize_lang(lang: str | None) -> str:
     """``lang`` if supported, else the default (English)."""
     return lang if lang in LANGS else DEFAULT_LANG
+
+
+def plural_form(lang: str, n: int) -> int:
+    """Index of the plural form of ``n`` in ``lang``'s tuple of forms.
+
+    English ``(one, other)``: 1 -> one. Russian ``(one, few, many)`` (CLDR): n % 10 == 1 and
+    n % 100 != 11 -> one (1, 21, 101 полёт); n % 10 in 2..4 and n % 100 not in 12..14 -> few
+    (2, 3, 24 полёта); else many (5, 11, 12, 15, 100 полётов).
+    """
+    n = abs(int(n))
+    if normalize_lang(lang) == "ru":
+        if n % 10 == 1 and n % 100 != 11:
+            return 0
+        if 2 <= n % 10 <= 4 and not 12 <= n % 100 <= 14:
+            return 1
+        return 2
+    return 0 if n == 1 else 1
 
 
 def state_name(lang: str, state: str | None) -> str:
@@ -254,11 +66,24 @@ def state_name(lang: str, state: str | None) -> str:
 
 
 def translator(lang: str) -> Callable[..., str]:
-    """``t(key, **fmt)`` for ``lang``: the string, formatted; English, then the key, as fallback."""
-    table = STRINGS[normalize_lang(lang)]
+    """``t(key, **fmt)`` for ``lang``: the string, formatted; English, then the key, as fallback.
+
+    A tuple of plural forms needs ``n`` among ``fmt``.
+    """
+    lang = normalize_lang(lang)
+    table = STRINGS[lang]
 
     def t(key: str, **fmt: object) -> str:
-        text = table.get(key) or _EN.get(key) or key
+        text = table.get(key)
+        used = lang
+        if not text:
+            text, used = EN.get(key) or key, "en"
+        if isinstance(text, tuple):
+            n = fmt.get("n")
+            if not isinstance(n, int):
+                raise TypeError(f"string {key!r} has plural forms: pass an integer n")
+            forms = text
+            text = forms[min(plural_form(used, n), len(forms) - 1)]
         return text.format(**fmt) if fmt else text
 
     return t

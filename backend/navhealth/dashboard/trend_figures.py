@@ -1,9 +1,12 @@
 """Pure builders of trend figures over flights (aircraft page) as plotly figure dicts.
 
 A trend is a list of per-flight points (``flight_hours``, ``value``, ``state``, ``flight_id``,
-optionally ``lo``/``hi`` for an interval). The figure draws the down-sampled points (every
-point beyond a tolerance kept, :func:`navhealth.dashboard.trends.downsample`), one trace per
-state so that the legend names the state in words (colour and marker shape both differ),
+optionally ``lo``/``hi`` for an interval, ``drawn`` for what the point is drawn as and
+``note`` for its hover text). The figure draws the down-sampled points (every point beyond a
+tolerance, and every point not drawn serviceable, kept:
+:func:`navhealth.dashboard.trends.downsample`), one trace per drawn category so that the
+legend names it in words (colour and marker shape both differ): the three states, and
+``affected`` for a point the decision explained by another sensor (:mod:`.point_states`),
 tolerances as horizontal line shapes with a text label, and sensor-replacement and
 maintenance-action markers as vertical lines with a label.
 """
@@ -17,7 +20,16 @@ from typing import Any
 from .figures import STATE_COLOURS, Figure
 from .trends import downsample
 
-STATE_SYMBOLS = {"serviceable": "circle", "degraded": "square", "failed": "x", None: "circle-open"}
+STATE_SYMBOLS = {
+    "serviceable": "circle",
+    "degraded": "square",
+    "failed": "x",
+    "affected": "diamond-open",
+    None: "circle-open",
+}
+#: a point the decision explained by another sensor: neither green nor a state's colour
+AFFECTED_COLOUR = "#6a1b9a"
+CATEGORY_ORDER = ("serviceable", "degraded", "failed", "affected", None)
 MARKER_COLOURS = {"replacement": "#37474f", "maintenance": "#00838f"}
 
 
@@ -40,7 +52,9 @@ def trend_figure(
     ----------
     points : sequence of mapping
         ``{"flight_hours", "value", "state", "flight_id"}`` in flight order; ``lo``/``hi``
-        (optional) draw an interval as error bars.
+        (optional) draw an interval as error bars; ``drawn`` (optional, else ``state``) is
+        the category the point is drawn in, ``note`` (optional) its hover text after the
+        flight's name (else the category's name).
     limits : sequence of (name, value)
         Upper tolerances (``degraded``, ``failed`` ...): a dashed line each; points above the
         lowest one are all kept by the down-sampling.
@@ -49,7 +63,8 @@ def trend_figure(
     markers : sequence of mapping
         ``{"hours", "kind": "replacement" | "maintenance", "label"}``: vertical lines.
     state_names : mapping, optional
-        Legend names of the states (the page's language); the state key otherwise.
+        Legend names of the categories (the three states and ``affected``, in the page's
+        language); the key otherwise.
     max_points : int
         Budget of ordinary points after down-sampling.
     """
@@ -59,6 +74,9 @@ def trend_figure(
     hi_all = min([x for x in (hi_lim, hi_b) if x is not None], default=None)
     values = [p.get("value") for p in points]
     keep = downsample(values, max_points=max_points, lo=lo_b, hi=hi_all)
+    flagged = [i for i, p in enumerate(points) if _category(p) not in ("serviceable", None)]
+    if flagged and len(keep) < len(points):  # a flagged flight is never down-sampled away
+        keep = sorted(set(keep).union(flagged))
     if len(keep) == len(points):  # nothing dropped (the indices are sorted and unique)
         kept = list(points)
     else:
@@ -78,29 +96,29 @@ def trend_figure(
     ]
     by_state: dict[Any, list[Mapping[str, Any]]] = {}
     for p in kept:
-        st = p.get("state")
+        st = _category(p)
         group = by_state.get(st)
         if group is None:
             group = by_state[st] = []
         group.append(p)
-    for state in ("serviceable", "degraded", "failed", None):
+    for state in CATEGORY_ORDER:
         group = by_state.get(state)
         if not group:
             continue
         label = names.get(state or "", state or "—")
-        suffix = f": {label}"
+        colour = AFFECTED_COLOUR if state == "affected" else STATE_COLOURS.get(state or "")
         trace: dict[str, Any] = {
             "type": "scatter",
             "mode": "markers",
             "x": [p.get("flight_hours") for p in group],
             "y": [p.get("value") for p in group],
-            "text": [f"{p.get('flight_id', '')}{suffix}" for p in group],
+            "text": [f"{p.get('flight_id', '')}: {p.get('note') or label}" for p in group],
             "customdata": [p.get("flight") for p in group],
             "name": label,
             "marker": {
-                "color": STATE_COLOURS.get(state or "", "#607d8b"),
+                "color": colour or "#607d8b",
                 "symbol": STATE_SYMBOLS.get(state, "circle"),
-                "size": 8,
+                "size": 9 if state == "affected" else 8,
             },
             "hovertemplate": "%{text}<br>%{y:.4g}<extra></extra>",
         }
@@ -212,6 +230,10 @@ def trend_figure(
         "annotations": annotations,
     }
     return {"data": data, "layout": layout}
+
+
+def _category(p: Mapping[str, Any]) -> str | None:
+    return p["drawn"] if "drawn" in p else p.get("state")
 
 
 def _gap(a: float | None, b: float | None) -> float | None:

@@ -20,7 +20,14 @@ from typing import NamedTuple
 import numpy as np
 from scipy import stats
 
-__all__ = ["Prognosis", "downsample", "prognosis", "segment_start", "sparkline"]
+__all__ = [
+    "Prognosis",
+    "downsample",
+    "format_hours",
+    "prognosis",
+    "segment_start",
+    "sparkline",
+]
 
 
 def downsample(
@@ -200,3 +207,8 @@ def sparkline(values: Sequence[float | None], *, width: float = 80, height: floa
         y = height / 2 if span <= 0 else height - 1 - (height - 2) * (v - vmin) / span
         out.append(f"{x:.1f},{y:.1f}")
     return " ".join(out)
+
+
+def format_hours(h: float) -> str:
+    """Flight hours as a prognosis states them: whole hours from 10 h, one decimal below."""
+    return f"{h:.0f}" if h >= 10 else f"{h:.1f}"

@@ -1,0 +1,121 @@
+"""The aircraft page's trend figures and prognosis sentences, in the page's language.
+
+Each sensor point is drawn as :mod:`.point_states` decides (its own F_S level, its relation);
+its hover text says the decision, its own level when that differs, and the relation
+("affected by accel_x", "secondary to accel_x"). The F_S tolerances are drawn on the F_S
+trend only: β_S max is a single-epoch maximum with no tolerance of its own (a healthy flight's
+β_S max is routinely above the F_S lines), so drawing them there would misstate it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from .aircraft_queries import prognosis_text
+from .i18n import state_name, translator
+from .point_states import Relation
+from .trend_figures import trend_figure
+
+#: metric -> (i18n key of the title, i18n key of the y axis)
+METRIC_TITLES = {
+    "F_S_max": ("fig_fs_max", "ax_fs"),
+    "beta_S_max": ("fig_beta_s_max", "ax_beta_s"),
+    "identified.tau_s": ("fig_tau", "ax_tau"),
+    "identified.sigma": ("fig_sigma", "ax_sigma"),
+    "bias_mean": ("fig_bias", "ax_bias"),
+    "F_max": ("fig_f_max", "ax_f"),
+    "beta_max": ("fig_beta_max", "ax_beta"),
+    "beta_exceed_fraction": ("fig_beta_exceed", "ax_fraction"),
+}
+
+
+def point_note(p: dict[str, Any], t: Callable[..., str], state: Callable[[str | None], str]) -> str:
+    """The hover text of one sensor point after its flight's name."""
+    parts = []
+    rel: Relation | None = p.get("relation")
+    if rel is not None:
+        parts.append(t(rel.kind, other=rel.other))
+    parts.append(t("decision_is", state=state(p.get("state"))))
+    level = p.get("level")
+    if level is not None and (level != p.get("state") or rel is not None):
+        parts.append(
+            t("fs_within") if level == "serviceable" else t("fs_beyond", level=state(level))
+        )
+    return " · ".join(parts)
+
+
+def relation_text(rel: Relation | None, t: Callable[..., str]) -> str:
+    """``affected by accel_x`` / ``secondary to accel_x`` in the page's language, or ``""``."""
+    return t(rel.kind, other=rel.other) if rel is not None else ""
+
+
+def aircraft_figures(view: dict[str, Any], lang: str) -> None:
+    """Add ``figures`` (metric -> figure dict) and ``prognosis_text`` to the aircraft view."""
+    t = translator(lang)
+
+    def state(s: str | None) -> str:
+        return state_name(lang, s)
+
+    names = {s: state(s) for s in ("serviceable", "degraded", "failed")}
+    names["affected"] = t("affected_legend")
+    xtitle = t("ax_flight_hours")
+    for s in view["sensors"]:
+        figs = {}
+        marks = [
+            {
+                **m,
+                "label": f"{t('replacement')}: {m['label']}"
+                if m["kind"] == "replacement"
+                else t("maintenance"),
+            }
+            for m in s["markers"]
+        ]
+        for metric, pts in s["series"].items():
+            title, ytitle = METRIC_TITLES[metric]
+            limits: list[tuple[str, float]] = []
+            band = None
+            log_y = metric in ("F_S_max", "beta_S_max")
+            if metric == "F_S_max":
+                limits = s["limits"]
+            elif metric == "identified.tau_s" and s["tau_s"]:
+                band = (s["tau_s"] / 2.0, s["tau_s"] * 2.0, t("band_tau"))
+            elif metric == "bias_mean" and s["bias_sigma"]:
+                b = 3.0 * s["bias_sigma"]
+                band = (-b, b, t("band_bias"))
+            for p in pts:
+                p["note"] = point_note(p, t, state)
+            figs[metric] = trend_figure(
+                pts,
+                title=f"{s['sensor']}: {t(title)}",
+                ytitle=t(ytitle),
+                xtitle=xtitle,
+                limits=limits,
+                band=band,
+                markers=marks,
+                state_names=names,
+                log_y=log_y and all((p["value"] or 0) > 0 for p in pts),
+            )
+        s["figures"] = figs
+        s["prognosis_text"] = prognosis_text(s["prognosis"], t, state)
+        s["relation_text"] = relation_text(s.get("relation"), t)
+    for c in view["channels"]:
+        lim = c["limits"]
+        figs = {}
+        for metric, pts in c["series"].items():
+            title, ytitle = METRIC_TITLES[metric]
+            limits = []
+            if metric == "F_max" and "eta2_N" in lim:
+                limits = [("failed", lim["eta2_N"])]
+            elif metric == "beta_max" and "beta_gross" in lim:
+                limits = [(t("glitch_limit"), lim["beta_gross"])]
+            figs[metric] = trend_figure(
+                pts,
+                title=f"{c['channel']}: {t(title)}",
+                ytitle=t(ytitle),
+                xtitle=xtitle,
+                limits=limits,
+                markers=c["markers"],
+                state_names=names,
+            )
+        c["figures"] = figs
