@@ -121,6 +121,8 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
         version=__version__,
         description="Fleet condition monitoring of aircraft INS/GNSS navigation complexes.",
         lifespan=lifespan,
+        docs_url=None,  # served from installed assets, no CDN: navhealth.api_docs
+        redoc_url=None,
     )
     install_handlers(app, on_error=lambda status: _count_error(app, status))
 
@@ -134,6 +136,10 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
     from navhealth.dashboard.pages import router as dashboard_router
 
     app.include_router(dashboard_router)  # dashboard pages and static files (issue 6)
+    from navhealth.api_docs import install_docs, install_security_scheme
+
+    install_docs(app)
+    install_security_scheme(app, session_cookie=settings.session_cookie)
 
     @app.get("/healthz", tags=["operations"])
     def healthz(request: Request) -> JSONResponse:
