@@ -97,7 +97,7 @@ def test_reprocessing_keeps_and_relinks_actions(client, settings):
 
 def test_action_without_a_matching_advisory_stays_on_its_flight(client, settings):
     """A re-analysis that no longer flags the sensor unlinks the action but keeps it."""
-    from navhealth.dashboard.queries import open_advisory_counts
+    from navhealth.dashboard.fleet_queries import open_advisory_counts
     from navhealth.flights import service
     from navhealth.flights.models import AdvisoryAction, Flight
 
@@ -131,7 +131,8 @@ def test_action_without_a_matching_advisory_stays_on_its_flight(client, settings
             assert act.advisory_id is None and act.note == "seen"
             assert act.advisory_data["sensor"] == adv.sensor
             # the dashboard's open-advisory count copes with an unlinked action (NOT IN + NULL)
-            assert open_advisory_counts(s, [flight_id]) == {}
+            flight = s.get_one(Flight, flight_id)
+            assert open_advisory_counts(s, org_id=flight.org_id) == {}
     finally:
         engine.dispose()
     (listed,) = client.get(f"/api/v1/flights/{flight_id}/actions", headers=auth(key)).json()

@@ -1,0 +1,132 @@
+"""Dashboard fleet overview and aircraft pages: trends, prognosis, advisories and their actions."""
+
+from __future__ import annotations
+
+import csv
+import io
+from urllib.parse import quote
+
+from fastapi import APIRouter, Request
+from fastapi.responses import RedirectResponse, Response
+
+from navhealth.accounts import deps
+from navhealth.errors import NavHealthError, NotFound
+from navhealth.fleet import service as fleet
+
+from .actions import record_action
+from .aircraft_figures import aircraft_figures
+from .aircraft_queries import aircraft_view
+from .fleet_queries import fleet_rows
+from .web import check_form, current_page, error_page, render, secure, to_login
+
+router = APIRouter(include_in_schema=False)
+
+
+# --- fleet -------------------------------------------------------------------------------------
+
+
+@router.get("/")
+def fleet_page(request: Request, session: deps.DbSession) -> Response:
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
+    rows = fleet_rows(session, org_id=page.user.org_id)
+    return render(request, "fleet.html", page, rows=rows)
+
+
+# --- aircraft ----------------------------------------------------------------------------------
+
+
+@router.get("/aircraft/{tail}")
+def aircraft_page(tail: str, request: Request, session: deps.DbSession) -> Response:
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
+    try:
+        ac = fleet.get_aircraft(session, org_id=page.user.org_id, tail=tail)
+    except NotFound:
+        return error_page(request, page, 404, f"no aircraft {tail!r}")
+    view = aircraft_view(session, aircraft=ac)
+    aircraft_figures(view, page.lang)
+    return render(request, "aircraft.html", page, ac=ac, view=view)
+
+
+@router.get("/aircraft/{tail}/trends.csv")
+def trend_csv(
+    tail: str, request: Request, session: deps.DbSession, subject: str, metric: str
+) -> Response:
+    """Every point of one trend (never down-sampled) as CSV."""
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
+    try:
+        ac = fleet.get_aircraft(session, org_id=page.user.org_id, tail=tail)
+    except NotFound:
+        return error_page(request, page, 404, f"no aircraft {tail!r}")
+    from navhealth.fleet.repository import trend
+
+    data = trend(session, aircraft=ac, subject=subject, metric=metric)
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(
+        [
+            "tail",
+            "subject",
+            "metric",
+            "flight",
+            "flight_id",
+            "start_utc",
+            "flight_hours",
+            "value",
+            "state",
+            "unit_serial",
+        ]
+    )
+    for p in data["points"]:
+        w.writerow(
+            [
+                tail,
+                subject,
+                metric,
+                p["flight"],
+                p["flight_id"],
+                p["start_utc"],
+                "" if p["flight_hours"] is None else f"{p['flight_hours']:.6f}",
+                "" if p["value"] is None else repr(p["value"]),
+                p["state"] or "",
+                p["unit_serial"] or "",
+            ]
+        )
+    fname = f"{tail}_{subject}_{metric}.csv".replace("/", "_")
+    return secure(
+        Response(
+            buf.getvalue(),
+            media_type="text/csv; charset=utf-8",
+            headers={"Content-Disposition": f'attachment; filename="{fname}"'},
+        )
+    )
+
+
+@router.post("/aircraft/{tail}/advisories/{advisory_id}")
+async def advisory_action(
+    tail: str, advisory_id: str, request: Request, session: deps.DbSession
+) -> Response:
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
+    form = await request.form()
+    try:
+        check_form(request, page, form, "acknowledge")
+        record_action(
+            session,
+            org_id=page.user.org_id,
+            user_id=page.user.id,
+            advisory_id=advisory_id,
+            kind=str(form.get("kind") or ""),
+            note=str(form.get("note") or ""),
+            new_serial=str(form.get("new_serial") or ""),
+        )
+    except NavHealthError as exc:
+        session.rollback()
+        return error_page(request, page, exc.status, exc.detail)
+    return secure(RedirectResponse(f"/aircraft/{quote(tail)}#advisories", status_code=303))
