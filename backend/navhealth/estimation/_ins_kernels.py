@@ -30,7 +30,12 @@ from navhealth.estimation._ud_kernels import (
     thornton_update,
     ud_diag,
 )
-from navhealth.kinematics._kernels import normal_gravity_nb, radii_nb, strapdown_step
+from navhealth.kinematics._kernels import (
+    normal_gravity_dlat_nb,
+    normal_gravity_nb,
+    radii_nb,
+    strapdown_step,
+)
 
 # --- lin layout -------------------------------------------------------------------------------
 L_DT = 0
@@ -123,6 +128,10 @@ def build_F(lin, ci, cf, F):
     F[4, 2] = (ve * vd + vn * ve * tL) / (Rn * Rn)
     F[5, 0] = 2.0 * W * ve * sL / Rm
     F[5, 2] = -ve * ve / (Rn * Rn) - vn * vn / (Rm * Rm) + 2.0 * g / (math.sqrt(R_M * R_N) + h)
+    # gravity computed at the wrong latitude: ~7.6e-9 s^-2 per metre of dr_n at mid latitudes,
+    # the largest term the phi-angle model leaves out (a finite-difference check of the
+    # mechanization found it: 5e-6 m/s of dv_d after 10 min per metre of dr_n)
+    F[5, 0] += normal_gravity_dlat_nb(lat, h) / Rm
     # F_vv = -[(2 w_ie + w_en) x] + position-coupling terms
     F[3, 3] = vd / Rm
     F[3, 4] = -2.0 * (W * sL + ve * tL / Rn)

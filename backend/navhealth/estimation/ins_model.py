@@ -23,7 +23,8 @@ Dynamics (continuous, ``dx/dt = F x + G w``; :func:`_ins_kernels.build_F`)
 * F-1 ``d(dr)/dt = F_rr dr + dv`` (transport-rate coupling in F_rr).
 * F-2 ``d(dv)/dt = F_vr dr + F_vv dv + [f_n x] phi + C_nb ba (+ C_nb diag(f_b) sa)``;
   F_vv holds ``-[(2 w_ie + w_en) x]`` and F_vr the Coriolis/centripetal position terms
-  and the vertical gravity gradient ``2 g / (sqrt(R_M R_N) + h)`` on ``dr_d``.
+  and the vertical gravity gradient ``2 g / (sqrt(R_M R_N) + h)`` on ``dr_d``, plus the
+  latitude derivative of normal gravity ``(dg/dlat) / (R_M + h)`` on ``dr_n`` in ``dv_d``.
 * F-3 ``d(phi)/dt = F_pr dr + F_pv dv - [w_in x] phi - C_nb bg (- C_nb diag(w_ib_b) sg)``.
 * F-4 ``d(ba)/dt = -ba / tau_a + w``, F-5 ``d(bg)/dt = -bg / tau_g + w``: first-order
   Gauss-Markov per axis with the model's sigma and tau (ALGORITHMS 6.1).

@@ -66,6 +66,23 @@ def normal_gravity_nb(lat, h):
 
 
 @numba.njit(cache=True)
+def normal_gravity_dlat_nb(lat, h):
+    """d(normal gravity)/d(latitude) [m/s^2/rad] of :func:`normal_gravity_nb`, analytically.
+
+    With s2 = sin^2(lat): g = g0(s2) H(s2, h), d s2/d lat = sin(2 lat), and
+    dg0/ds2 = gamma_e (k / w + (1 + k s2) e^2 / (2 w^3)), dH/ds2 = 4 f h / a, w^2 = 1 - e^2 s2.
+    """
+    s2 = math.sin(lat) ** 2
+    w2 = 1.0 - _E2 * s2
+    w = math.sqrt(w2)
+    g0 = _GAMMA_E * (1.0 + _K * s2) / w
+    dg0 = _GAMMA_E * (_K / w + (1.0 + _K * s2) * _E2 / (2.0 * w2 * w))
+    H = 1.0 - 2.0 / _A * (1.0 + _F + _M - 2.0 * _F * s2) * h + 3.0 * h * h / (_A * _A)
+    dH = 4.0 * _F * h / _A
+    return (dg0 * H + g0 * dH) * math.sin(2.0 * lat)
+
+
+@numba.njit(cache=True)
 def _earth_terms(lat, h, vn, ve):
     """Earth quantities at one point: ``R_M, R_N, gamma, omega_ie_n, omega_en_n`` (scalars)."""
     s = math.sin(lat)
