@@ -1,12 +1,13 @@
 """The filter's error dynamics F / Phi against the nonlinear mechanization, term by term.
 
-Independent check (issue 13 item 5): ten minutes of free-inertial propagation of the
-strapdown mechanization on a manoeuvring trajectory, once from the true start and once from
-starts perturbed by +-delta in each of the 15 base error states (sensor biases as offsets added
-to the IMU increments). The central difference of the two nonlinear runs, expressed in the
-filter's error convention (computed - true; dr in NED metres, dr_d = -dh; C_true = (I + [phi x])
-C_computed), must equal the product of the filter's own transition matrices built from the
-nominal run (``build_transition``), block by block (position, velocity, attitude) at every epoch.
+Independent check (issue 13 item 5): ten minutes of free-inertial propagation of the strapdown
+mechanization on a manoeuvring trajectory, once from the true start and once from starts
+perturbed by +-delta in each of the 21 error states of the scale-factor layout (sensor biases as
+offsets added to the IMU increments, scale factors as gains on them). The central difference of
+the two nonlinear runs, expressed in the filter's error convention (computed - true; dr in NED
+metres, dr_d = -dh; C_true = (I + [phi x]) C_computed), must equal the product of the filter's
+own transition matrices built from the nominal run (``build_transition``), block by block
+(position, velocity, attitude) at every epoch.
 
 No filter code computes the reference: the mechanization (``strapdown_step``) is the physics;
 F is a linear model of it. The check has teeth: flipping the sign of any one coupling (Schuler,
@@ -33,13 +34,16 @@ from navhealth.simulation.trajectory import reference_flight
 
 IMU_HZ = 100.0
 EPOCH = 10  # IMU samples per filter epoch (0.1 s, the filter's default)
-N_STATES = 15
+#: the 21-state layout: the 15 base states, then accelerometer and gyro scale factors
+N_STATES = 21
+I_SA = 15
+I_SG = 18
 #: a perturbation per state: small enough for the response to be linear (the central
 #: difference cancels the second-order terms), large enough to stay far above rounding
-DELTAS = np.array([1.0, 1.0, 1.0, 0.01, 0.01, 0.01, 1e-5, 1e-5, 1e-5,
-                   1e-4, 1e-4, 1e-4, 1e-7, 1e-7, 1e-7])  # fmt: skip
+DELTAS = np.repeat([1.0, 0.01, 1e-5, 1e-4, 1e-7, 1e-5, 1e-5], 3)  # dr dv phi ba bg sa sg
 #: largest relative miss per block accepted; measured 4.0e-3 at most (vertical channel, whose
-#: instability amplifies the linearisation error) on this trajectory
+#: instability amplifies the linearisation error) on this trajectory, while the mildest
+#: mutation below (transport rate in F_phiphi) misses by 6.3e-2 and the others by 0.12-2.2
 TOL = 0.01
 BLOCKS = ("position", "velocity", "attitude")
 
@@ -104,8 +108,8 @@ def _error(nav_p: np.ndarray, nav_n: np.ndarray) -> np.ndarray:
     return e
 
 
-@pytest.fixture(scope="module")
-def responses():
+def finite_difference_responses() -> tuple[np.ndarray, dict[int, np.ndarray]]:
+    """The nominal run's lin per epoch, and each state's central-difference response."""
     tr = reference_flight(600.0, imu_hz=IMU_HZ, seed=11)
     t = np.asarray(tr.t, float)
     E = (len(t) - 1) // EPOCH + 1
@@ -131,18 +135,31 @@ def responses():
             elif j < 12:
                 dv = tr.dv.copy()
                 dv[:, j - 9] += sign * DELTAS[j] / IMU_HZ  # accelerometer output offset
-            else:
+            elif j < I_SA:
                 dth = tr.dtheta.copy()
                 dth[:, j - 12] += sign * DELTAS[j] / IMU_HZ  # gyro output offset
+            elif j < I_SG:
+                dv = tr.dv.copy()
+                dv[:, j - I_SA] *= 1.0 + sign * DELTAS[j]  # accelerometer scale factor
+            else:
+                dth = tr.dtheta.copy()
+                dth[:, j - I_SG] *= 1.0 + sign * DELTAS[j]  # gyro scale factor
             runs.append(_error(run(nav0, dv, dth), nominal))
         fd[j] = 0.5 * (runs[0] - runs[1])
     return lins[1:], fd
 
 
+@pytest.fixture(scope="module")
+def responses():
+    return finite_difference_responses()
+
+
 def _config() -> tuple[np.ndarray, np.ndarray]:
     ci = np.zeros(K.CI_SIZE, dtype=np.int64)
     ci[K.CI_N] = N_STATES
-    ci[K.CI_SA] = ci[K.CI_SG] = ci[K.CI_BARO] = -1
+    ci[K.CI_SA] = I_SA
+    ci[K.CI_SG] = I_SG
+    ci[K.CI_BARO] = -1
     cf = np.zeros(K.CF_SIZE)
     # constant biases over the ten minutes, as the perturbed runs have them
     cf[K.CF_TAU_A : K.CF_TAU_A + 3] = 1e15
@@ -164,7 +181,7 @@ def _kernel_transitions(lins: np.ndarray) -> list[np.ndarray]:
 
 
 def _misses(fd: dict[int, np.ndarray], Phis: list[np.ndarray]) -> np.ndarray:
-    """(15, 3) largest |predicted - finite difference| / largest |finite difference| per
+    """(21, 3) largest |predicted - finite difference| / largest |finite difference| per
     perturbed state and block, over all epochs (0 where the block does not respond)."""
     out = np.zeros((N_STATES, 3))
     for j in range(N_STATES):
@@ -226,6 +243,8 @@ MUTATIONS = {
     "specific force [f_n x]": _flip(slice(3, 6), slice(6, 9)),
     "accelerometer bias coupling C_nb": _flip(slice(3, 6), slice(9, 12)),
     "gyro bias coupling -C_nb": _flip(slice(6, 9), slice(12, 15)),
+    "accelerometer scale factor C_nb diag(f_b)": _flip(slice(3, 6), slice(I_SA, I_SA + 3)),
+    "gyro scale factor -C_nb diag(w_ib_b)": _flip(slice(6, 9), slice(I_SG, I_SG + 3)),
 }
 
 
