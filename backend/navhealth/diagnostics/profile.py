@@ -16,12 +16,14 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from navhealth.flightlog import FlightLog
 from navhealth.sensor_model import SensorModel
+
+if TYPE_CHECKING:  # the profile module serves the CLI's start-up: no reader imports here
+    from navhealth.flightlog import FlightLog
 
 #: rates within this fraction of each other count as the same (10 Hz logs stamp 9.9-10.1 Hz)
 RATE_RTOL = 0.1
