@@ -73,17 +73,25 @@ class Context:
     figrel: str
     log: Callable[[str], None] = print
 
-    def map(self, fn: Callable[..., Any], args: Sequence[tuple], label: str) -> list[Any]:
-        """Run ``fn(*a)`` for every ``a`` in the pool, printing progress; results in order."""
+    def map(
+        self,
+        fn: Callable[..., Any],
+        args: Sequence[tuple],
+        label: str,
+        kwargs: dict[str, Any] | None = None,
+    ) -> list[Any]:
+        """Run ``fn(*a, **kwargs)`` for every ``a`` in the pool, printing progress; results in
+        order."""
+        kw = kwargs or {}
         t0 = time.perf_counter()
         n = len(args)
         out: list[Any] = [None] * n
         if self.executor is None:
             for i, a in enumerate(args):
-                out[i] = fn(*a)
+                out[i] = fn(*a, **kw)
                 self._progress(label, i + 1, n, t0)
             return out
-        futs = {self.executor.submit(fn, *a): i for i, a in enumerate(args)}
+        futs = {self.executor.submit(fn, *a, **kw): i for i, a in enumerate(args)}
         for done, f in enumerate(as_completed(futs), 1):
             out[futs[f]] = f.result()
             self._progress(label, done, n, t0)
@@ -158,8 +166,14 @@ def cycle_flight(
     vel_onset: float | None = None,
     keep_acf: bool = False,
     truth_ident: bool = False,
+    gnss_hz: float = 10.0,
+    calibration_dir: str | None = None,
 ) -> dict:
-    """Simulate one flight, run the complete cycle; a compact summary of the report."""
+    """Simulate one flight, run the complete cycle; a compact summary of the report.
+
+    ``calibration_dir``: a :class:`CalibrationCache` directory the analysis looks in for
+    tolerances calibrated for the flight's profile (the report's ``warnings`` say when none).
+    """
     from navhealth.cycle import analyze_flight
     from navhealth.diagnostics.channels import eta2, window_means
     from navhealth.diagnostics.decision import CAUSAL_NOTE
@@ -169,12 +183,19 @@ def cycle_flight(
     tm = parse_model(true_model) if true_model else default_model()
     fm = parse_model(model) if model else default_model()
     log = simulate_flight(duration_s=T, seed=seed, true_model=tm, faults=list(faults),
-                          with_truth=truth_ident)  # fmt: skip
-    rep = analyze_flight(log, fm)
+                          with_truth=truth_ident, gnss_hz=gnss_hz)  # fmt: skip
+    cache = None
+    if calibration_dir is not None:
+        from navhealth.diagnostics.calibration_cache import CalibrationCache
+
+        cache = CalibrationCache(calibration_dir)
+    rep = analyze_flight(log, fm, calibrations=cache)
     js = rep.to_json()
     out: dict[str, Any] = {
         "seed": seed,
         "hours": T / 3600.0,
+        "warnings": js.get("warnings", []),
+        "tolerance_source": js["tolerances"]["sensors"].get("source"),
         "summary": js["summary"],
         "states": {k: v["state"] for k, v in js["sensors"].items()},
         "first": {k: v.get("first_violation_s") for k, v in js["sensors"].items()},

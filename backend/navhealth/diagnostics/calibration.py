@@ -149,12 +149,42 @@ def calibrate(
         model, seeds, duration_s=flight_s, imu_hz=profile.imu_hz, gnss_hz=profile.gnss_hz,
         options=options, window_s=window_s, step_s=step_s, progress=progress,
     )  # fmt: skip
+    return calibration_block(
+        model,
+        maxima,
+        profile=profile,
+        flight_s=flight_s,
+        seeds=seeds,
+        window_s=window_s,
+        step_s=step_s,
+        budget_failed=budget_failed,
+        budget_degraded=budget_degraded,
+        seconds=time.perf_counter() - t0,
+    )
+
+
+def calibration_block(
+    model: SensorModel,
+    maxima: Mapping[str, Sequence[float]],
+    *,
+    profile: FlightProfile,
+    flight_s: float,
+    seeds: Sequence[int],
+    window_s: float = WINDOW_S,
+    step_s: float = STEP_S,
+    budget_failed: float = BUDGET_FAILED,
+    budget_degraded: float = BUDGET_DEGRADED,
+    seconds: float = math.nan,
+) -> dict[str, Any]:
+    """The ``tolerances`` block from per-flight F_S maxima (as :func:`flight_maxima` gives
+    them, possibly computed in parallel by the caller), recording what it was made for."""
     sensors = thresholds_from_maxima(
         maxima,
         hours_per_flight=flight_s / 3600.0,
         budget_failed=budget_failed,
         budget_degraded=budget_degraded,
     )
+    n = len(seeds)
     return {
         "statistic": "F_S_max",
         "window_s": window_s,
@@ -164,11 +194,11 @@ def calibrate(
         "calibration": {
             "method": "Gumbel fit to per-flight-hour maxima of F_S on healthy simulated flights",
             "profile": f"reference_flight {flight_s:g} s {profile.describe()}",
-            "flights": flight_hours,
-            "flight_hours": round(flight_hours * flight_s / 3600.0, 3),
-            "seeds": [seed0, seed0 + flight_hours - 1],
+            "flights": n,
+            "flight_hours": round(n * flight_s / 3600.0, 3),
+            "seeds": [int(min(seeds)), int(max(seeds))],
             "navhealth": __version__,
-            "seconds": round(time.perf_counter() - t0, 1),
+            "seconds": round(seconds, 1) if math.isfinite(seconds) else None,
         },
         "calibrated_for": dict(profile.to_json(), model_fingerprint=model_fingerprint(model)),
     }

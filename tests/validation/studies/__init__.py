@@ -5,6 +5,7 @@ from studies import (
     consistency,
     failure_case,
     false_alarms,
+    false_alarms_by_rate,
     glitches,
     identification,
     sensitivity,
@@ -12,6 +13,6 @@ from studies import (
 
 STUDIES = {
     m.NAME: m
-    for m in (consistency, accuracy, false_alarms, failure_case, sensitivity, glitches,
-              identification)
+    for m in (consistency, accuracy, false_alarms, false_alarms_by_rate, failure_case,
+              sensitivity, glitches, identification)
 }  # fmt: skip
