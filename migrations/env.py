@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from alembic import context
 
-from navhealth.db import import_models, make_engine
+from navhealth.all_models import import_models
+from navhealth.db import make_engine
 
 config = context.config
 target_metadata = import_models().metadata

@@ -22,7 +22,8 @@ def _uow() -> Any:
     """A unit of work on the configured database (migrated)."""
     from contextlib import contextmanager
 
-    from navhealth.db import check_migrated, import_models, make_engine, make_sessionmaker
+    from navhealth.all_models import import_models
+    from navhealth.db import check_migrated, make_engine, make_sessionmaker
 
     @contextmanager
     def scope() -> Any:

@@ -183,12 +183,3 @@ def check_migrated(engine: Engine) -> None:
 def ping(engine: Engine) -> None:
     with engine.connect() as conn:
         conn.execute(text("SELECT 1"))
-
-
-def import_models() -> type[Base]:
-    """Import every domain's models so ``Base.metadata`` knows all tables; returns Base."""
-    import navhealth.accounts.models
-    import navhealth.fleet.models
-    import navhealth.flights.models  # noqa: F401
-
-    return Base

@@ -50,7 +50,8 @@ def seed_demo(settings: Any, *, flights: int = 3, analyze: bool = True) -> str:
     """Create what is missing of the demo; returns the text to print (credentials included)."""
     from navhealth.accounts import service as accounts
     from navhealth.accounts.models import ApiKey, Org, User
-    from navhealth.db import check_migrated, import_models, make_engine, make_sessionmaker
+    from navhealth.all_models import import_models
+    from navhealth.db import check_migrated, make_engine, make_sessionmaker
     from navhealth.flightlog import write_flightlog
     from navhealth.flights import service as flights_service
     from navhealth.flights import tasks

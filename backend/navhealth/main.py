@@ -19,8 +19,9 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from navhealth import ALGORITHM_VERSION, __version__
+from navhealth.all_models import import_models
 from navhealth.config import Settings, get_settings
-from navhealth.db import check_migrated, import_models, make_engine, make_sessionmaker, ping
+from navhealth.db import check_migrated, make_engine, make_sessionmaker, ping
 from navhealth.errors import install_handlers
 from navhealth.storage import RawStore
 

@@ -108,7 +108,7 @@ def flight_zip(
 def make_org(url: str, *, scopes: tuple[str, ...] = ("upload", "read"), users: dict | None = None):
     """A new organisation with one API key; returns (org_id, key)."""
     from navhealth.accounts import service
-    from navhealth.db import import_models
+    from navhealth.all_models import import_models
 
     import_models()
     engine = make_engine(url)

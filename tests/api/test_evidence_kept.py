@@ -146,7 +146,8 @@ def test_migration_0003_backfills_existing_actions(tmp_path):
     from alembic import command
 
     from navhealth.accounts.models import Org
-    from navhealth.db import alembic_config, import_models, migrate
+    from navhealth.all_models import import_models
+    from navhealth.db import alembic_config, migrate
     from navhealth.fleet.models import Aircraft
     from navhealth.flights.models import Advisory, AdvisoryAction, Flight
 

@@ -11,12 +11,12 @@ from alembic.script import ScriptDirectory
 from fastapi.testclient import TestClient
 from sqlalchemy import inspect, text
 
+from navhealth.all_models import import_models
 from navhealth.db import (
     NotMigratedError,
     alembic_config,
     current_revision,
     head_revision,
-    import_models,
     make_engine,
 )
 from navhealth.main import create_app

@@ -17,9 +17,10 @@ from pathlib import Path
 
 def _build(tmp: Path):
     from navhealth.accounts import service as accounts
+    from navhealth.all_models import import_models
     from navhealth.config import Settings
     from navhealth.cycle import analyze_flight
-    from navhealth.db import import_models, make_engine, make_sessionmaker, migrate
+    from navhealth.db import make_engine, make_sessionmaker, migrate
     from navhealth.fleet import service as fleet
     from navhealth.flights import service as fs
     from navhealth.flights.models import Flight, Job

@@ -28,7 +28,8 @@ def _seed_trend(url: str, n: int = 1000) -> tuple[str, str]:
 
     from tests.api.helpers import make_org
 
-    from navhealth.db import import_models, make_engine, make_sessionmaker
+    from navhealth.all_models import import_models
+    from navhealth.db import make_engine, make_sessionmaker
     from navhealth.fleet.service import get_or_create_aircraft
     from navhealth.flights.models import Flight, FlightResult, MetricValue
 

@@ -11,8 +11,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from navhealth.all_models import import_models
 from navhealth.config import Settings
-from navhealth.db import import_models, make_engine, make_sessionmaker, migrate
+from navhealth.db import make_engine, make_sessionmaker, migrate
 
 PASSWORD = "dashboard-pw-1"
 

@@ -15,7 +15,7 @@ from scipy.optimize import minimize_scalar
 from scipy.signal import lfilter
 
 from navhealth.identification import fit_gauss_markov, identify, sample_acf
-from navhealth.identification.gauss_markov import _fit_rows
+from navhealth.identification._acf_fit import _fit_rows
 
 
 def gm(n, dt, tau, sigma=1.0, *, size=1, rng):

@@ -48,7 +48,7 @@ def test_pooled_30_flight_hours_and_concatenation():
     L = acfs[0].lags  # 60 = M/10, the pooled cap
     num = sum(a.r[: L + 1] * a.counts[: L + 1] for a in acfs)
     den = sum(a.counts[: L + 1] for a in acfs)
-    from navhealth.identification.gauss_markov import _fit_rows
+    from navhealth.identification._acf_fit import _fit_rows
 
     a_ref = _fit_rows((num / den)[None], dt=6.0, Lcap=L, alpha_lo=1 / 36000, alpha_hi=1 / 6,
                       sv=0.0, alpha_prior=1 / 300)[0][0]  # fmt: skip

@@ -132,7 +132,8 @@ def ensure_accounts(settings: Any) -> tuple[str, str]:
 def existing_flights(settings: Any, org_id: str) -> set[str]:
     from sqlalchemy import select
 
-    from navhealth.db import import_models, make_engine, make_sessionmaker
+    from navhealth.all_models import import_models
+    from navhealth.db import make_engine, make_sessionmaker
     from navhealth.flights.models import Flight
 
     import_models()

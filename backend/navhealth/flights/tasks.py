@@ -59,7 +59,7 @@ _CTX: WorkerContext | None = None
 def init_context(settings: Settings) -> WorkerContext:
     """Build (or rebuild after a fork) this process's context."""
     global _CTX
-    from navhealth.db import import_models
+    from navhealth.all_models import import_models
 
     import_models()
     engine = make_engine(settings.database_url)

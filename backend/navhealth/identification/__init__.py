@@ -19,9 +19,8 @@ from navhealth.identification.gauss_markov import (
     decimation_factor,
     fit_gauss_markov,
     identify,
-    simulate_gauss_markov,
-    validate_identification,
 )
+from navhealth.identification.gm_process import simulate_gauss_markov
 from navhealth.identification.likelihood import (
     TauLikelihood,
     flight_curve,
@@ -34,6 +33,7 @@ from navhealth.identification.likelihood import (
     tau_grid,
     tune_by_likelihood,
 )
+from navhealth.identification.monte_carlo import validate_identification
 from navhealth.identification.pooling import pool
 from navhealth.identification.tuning import accept, iterate_tuning, tune_model
 
