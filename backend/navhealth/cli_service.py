@@ -46,15 +46,26 @@ def _fail(msg: str) -> int:
 def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from navhealth.db import NotMigratedError, check_migrated, make_engine
+    from navhealth.db import (
+        NotMigratedError,
+        check_migrated,
+        connect_errors,
+        connect_problem,
+        make_engine,
+    )
     from navhealth.main import create_app
 
     settings = _settings()
-    engine = make_engine(settings.database_url)
+    try:
+        engine = make_engine(settings.database_url)
+    except connect_errors() as exc:  # a malformed URL or a missing driver: one line
+        return _fail(connect_problem(settings.database_url, exc))
     try:
         check_migrated(engine)
     except NotMigratedError as exc:
         return _fail(str(exc))
+    except connect_errors() as exc:  # unreachable, wrong credentials, no such database
+        return _fail(connect_problem(settings.database_url, exc))
     finally:
         engine.dispose()
     uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="info")
@@ -70,15 +81,18 @@ def cmd_worker(args: argparse.Namespace) -> int:
 
 
 def cmd_migrate(args: argparse.Namespace) -> int:
-    from navhealth.db import current_revision, make_engine, migrate
+    from navhealth.db import connect_errors, connect_problem, current_revision, make_engine, migrate
 
     settings = _settings()
-    migrate(settings.database_url, args.revision)
-    engine = make_engine(settings.database_url)
     try:
-        print(f"database at migration {current_revision(engine)}")
-    finally:
-        engine.dispose()
+        migrate(settings.database_url, args.revision)
+        engine = make_engine(settings.database_url)
+        try:
+            print(f"database at migration {current_revision(engine)}")
+        finally:
+            engine.dispose()
+    except connect_errors() as exc:  # one clear line, not a traceback
+        return _fail(connect_problem(settings.database_url, exc))
     return 0
 
 
@@ -171,7 +185,7 @@ def add_commands(sub: Any) -> None:
     x = asub.add_parser("create-api-key", help="create an API key (printed once, last line)")
     x.add_argument("--org", required=True)
     x.add_argument("--name", required=True)
-    x.add_argument("--scope", default="upload,read", help="comma list of upload, read")
+    x.add_argument("--scope", default="upload,read", help="comma list of upload, read, metrics")
     x = asub.add_parser("revoke-api-key", help="revoke an API key by id")
     x.add_argument("id")
     x = asub.add_parser("list-api-keys", help="list API keys (never the keys themselves)")

@@ -46,6 +46,15 @@ class Settings(BaseSettings):
     session_max_age_s: int = 8 * 3600
     #: the session cookie's Secure flag (keep True outside local development over http)
     cookie_secure: bool = True
+    #: client addresses or networks (comma list, e.g. ``127.0.0.1,10.0.0.0/8``) that may read
+    #: ``/metrics`` without a key; everyone else needs an admin user or a ``metrics`` key
+    metrics_open_to: str = ""
+    #: failed sign-ins allowed per user name (and per client address) before the back-off
+    login_max_failures: int = Field(default=5, ge=1)
+    login_max_failures_per_address: int = Field(default=20, ge=1)
+    #: first lockout after the limit, doubling per further failure, and the longest [s]
+    login_backoff_s: float = Field(default=1.0, gt=0)
+    login_backoff_max_s: float = Field(default=900.0, gt=0)
 
     @property
     def max_upload_bytes(self) -> int:

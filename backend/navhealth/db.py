@@ -57,6 +57,24 @@ def _sqlite_pragmas(dbapi_conn: Any, _record: Any) -> None:
     cur.close()
 
 
+READ_ONLY = "navhealth_read_only"
+
+
+def _sqlite_begin(conn: Any) -> None:
+    read = conn.get_execution_options().get(READ_ONLY, False)
+    conn.exec_driver_sql("BEGIN" if read else "BEGIN IMMEDIATE")
+
+
+def read_only(engine: Engine) -> Engine:
+    """``engine`` for units of work that mostly read: on SQLite they begin DEFERRED.
+
+    Such a unit may still write (its first write then takes the lock, waiting up to
+    busy_timeout); a write after a read that another writer overtook fails with ``database is
+    locked``, which the API answers with 503 + Retry-After. PostgreSQL is unaffected.
+    """
+    return engine.execution_options(**{READ_ONLY: True})
+
+
 def make_engine(url: str) -> Engine:
     """Engine for ``url``: SQLite gets its pragmas and its directory; PostgreSQL pre-pings."""
     u = make_url(url)
@@ -67,8 +85,10 @@ def make_engine(url: str) -> Engine:
         event.listen(engine, "connect", _sqlite_pragmas)
         # BEGIN IMMEDIATE: a transaction takes the write lock when it starts, waiting up to
         # busy_timeout, so a read-then-write transaction can never fail on a stale snapshot
-        # (SQLITE_BUSY_SNAPSHOT). Units of work are kept short for this reason.
-        event.listen(engine, "begin", lambda conn: conn.exec_driver_sql("BEGIN IMMEDIATE"))
+        # (SQLITE_BUSY_SNAPSHOT). Units of work are kept short for this reason. Read-only
+        # units of work (``read_only(engine)``: GET requests) begin DEFERRED and, in WAL mode,
+        # never wait for or block a writer (issue 16 H2).
+        event.listen(engine, "begin", _sqlite_begin)
         return engine
     return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=10)
 
@@ -178,6 +198,24 @@ def check_migrated(engine: Engine) -> None:
             f"database {where} is at migration {current or '(none: empty database)'}, "
             f"the code needs {head}: run `navhealth migrate` first"
         )
+
+
+def connect_problem(url: str, exc: BaseException) -> str:
+    """One line saying why the database at ``url`` cannot be used (no traceback, no password)."""
+    try:
+        where = make_url(url).render_as_string(hide_password=True)
+    except Exception:  # an unparseable URL: say so without echoing it (it may hold a password)
+        where = "NAVHEALTH_DATABASE_URL"
+    orig = getattr(exc, "orig", None) or exc
+    first = (str(orig).strip().splitlines() or [type(orig).__name__])[0]
+    return f"cannot use the database {where}: {first}"
+
+
+#: what a wrong or unreachable database URL raises at connect time
+def connect_errors() -> tuple[type[BaseException], ...]:
+    from sqlalchemy.exc import ArgumentError, DBAPIError, NoSuchModuleError
+
+    return ArgumentError, DBAPIError, NoSuchModuleError
 
 
 def ping(engine: Engine) -> None:

@@ -12,9 +12,13 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from pydantic import BaseModel, ConfigDict
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 log = logging.getLogger(__name__)
+
+#: Retry-After [s] of a 503 for a busy or unreachable database
+DB_RETRY_AFTER_S = 5
 
 
 class NavHealthError(Exception):
@@ -64,8 +68,92 @@ class InvalidFlightLog(InvalidInput):
     code = "invalid_flight_log"
 
 
+class TooManyRequests(NavHealthError):
+    """429; ``retry_after`` [s] becomes the ``Retry-After`` header."""
+
+    status, code = 429, "too_many_requests"
+
+
 class ServiceUnavailable(NavHealthError):
     status, code = 503, "unavailable"
+
+
+class ErrorOut(BaseModel):
+    """The body of every error response (``problems`` for invalid logs and requests)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    error: str
+    detail: str
+    problems: list[dict[str, Any]] | None = None
+
+
+_DESCRIPTIONS = {
+    400: "bad request",
+    401: "no or invalid credentials (send `Authorization: Bearer <api key>` or a session)",
+    403: "the caller may not do this (permission, scope or CSRF token)",
+    404: "no such resource in the caller's organisation",
+    409: "conflict with what is stored",
+    413: "upload larger than NAVHEALTH_MAX_UPLOAD_MB",
+    415: "unsupported content type",
+    422: "invalid input or flight log (`problems` lists each)",
+    429: "too many failed sign-ins (see Retry-After)",
+    503: "database busy or unreachable (see Retry-After)",
+}
+
+
+def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` entries for ``codes``, each with the :class:`ErrorOut` body."""
+    return {c: {"model": ErrorOut, "description": _DESCRIPTIONS.get(c, "error")} for c in codes}
+
+
+def document_errors(app: FastAPI, session_cookie: str) -> None:
+    """Make ``app.openapi()`` describe what is served: the error body of every 4xx/5xx, 401/403
+    on every authenticated route, 404 on routes with path parameters, 503 everywhere, and
+    the two security schemes (Bearer API key, session cookie)."""
+    from fastapi.openapi.utils import get_openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema:
+            return app.openapi_schema
+        spec = get_openapi(
+            title=app.title, version=app.version, description=app.description, routes=app.routes
+        )
+        comps = spec.setdefault("components", {})
+        schemas = comps.setdefault("schemas", {})
+        schemas["ErrorOut"] = ErrorOut.model_json_schema(
+            ref_template="#/components/schemas/{model}"
+        )
+        for name in ("HTTPValidationError", "ValidationError"):
+            schemas.pop(name, None)
+        comps["securitySchemes"] = {
+            "bearerAuth": {"type": "http", "scheme": "bearer", "description": "API key"},
+            "sessionCookie": {"type": "apiKey", "in": "cookie", "name": session_cookie},
+        }
+        body = {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorOut"}}}
+        for path, item in spec.get("paths", {}).items():
+            for method, op in item.items():
+                if not isinstance(op, dict) or "responses" not in op:
+                    continue
+                public = path == "/healthz" or (path == "/api/v1/session" and method == "post")
+                codes = {503} | (set() if public else {401, 403})
+                if path == "/api/v1/session" and method == "post":
+                    codes |= {401, 429}
+                if "{" in path:
+                    codes.add(404)
+                responses = op["responses"]
+                for code in codes:
+                    responses.setdefault(str(code), {"description": _DESCRIPTIONS[code]})
+                for code, resp in responses.items():
+                    if code[:1] in ("4", "5"):
+                        resp["content"] = body
+                        if not resp.get("description"):
+                            resp["description"] = _DESCRIPTIONS.get(int(code), "error")
+                op["security"] = [] if public else [{"bearerAuth": []}, {"sessionCookie": []}]
+        app.openapi_schema = spec
+        return spec
+
+    app.openapi = openapi  # type: ignore[method-assign]
 
 
 def install_handlers(app: FastAPI, on_error: Any = None) -> None:
@@ -81,8 +169,10 @@ def install_handlers(app: FastAPI, on_error: Any = None) -> None:
     @app.exception_handler(NavHealthError)
     async def _domain(request: Request, exc: NavHealthError) -> JSONResponse:
         _count(exc.status)
-        headers = {"WWW-Authenticate": "Bearer"} if exc.status == 401 else None
-        return JSONResponse(exc.body(), status_code=exc.status, headers=headers)
+        headers = {"WWW-Authenticate": "Bearer"} if exc.status == 401 else {}
+        if "retry_after" in exc.extra:
+            headers["Retry-After"] = str(exc.extra["retry_after"])
+        return JSONResponse(exc.body(), status_code=exc.status, headers=headers or None)
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -102,6 +192,31 @@ def install_handlers(app: FastAPI, on_error: Any = None) -> None:
             {"error": "http_error", "detail": str(exc.detail)},
             status_code=exc.status_code,
             headers=getattr(exc, "headers", None),
+        )
+
+    from sqlalchemy.exc import OperationalError
+    from sqlalchemy.exc import TimeoutError as PoolTimeout
+
+    @app.exception_handler(OperationalError)
+    @app.exception_handler(PoolTimeout)
+    async def _database_unavailable(request: Request, exc: Exception) -> JSONResponse:
+        """Busy (SQLite ``database is locked``), unreachable or exhausted database: 503."""
+        _count(503)
+        orig = getattr(exc, "orig", None) or exc
+        log.warning(
+            "database unavailable on %s %s: %s",
+            request.method,
+            request.url.path,
+            (str(orig).strip().splitlines() or [type(orig).__name__])[0],
+        )
+        return JSONResponse(
+            {
+                "error": "database_unavailable",
+                "detail": "the database is busy or unreachable; retry shortly",
+                "retry_after": DB_RETRY_AFTER_S,
+            },
+            status_code=503,
+            headers={"Retry-After": str(DB_RETRY_AFTER_S)},
         )
 
     @app.exception_handler(Exception)

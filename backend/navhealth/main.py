@@ -20,8 +20,15 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from navhealth import ALGORITHM_VERSION, __version__
 from navhealth.config import Settings, get_settings
-from navhealth.db import check_migrated, import_models, make_engine, make_sessionmaker, ping
-from navhealth.errors import install_handlers
+from navhealth.db import (
+    check_migrated,
+    import_models,
+    make_engine,
+    make_sessionmaker,
+    ping,
+    read_only,
+)
+from navhealth.errors import document_errors, error_responses, install_handlers
 from navhealth.storage import RawStore
 
 log = logging.getLogger(__name__)
@@ -94,6 +101,7 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
         app.state.settings = settings
         app.state.engine = engine
         app.state.sessions = sessions
+        app.state.read_sessions = make_sessionmaker(read_only(engine))
         app.state.store = RawStore(settings.data_dir)
         app.state.metrics = Metrics(sessions)
         own_runner = runner is None
@@ -123,6 +131,8 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
         lifespan=lifespan,
     )
     install_handlers(app, on_error=lambda status: _count_error(app, status))
+    document_errors(app, settings.session_cookie)
+    app.state.login_throttle = _login_throttle(settings)
 
     from navhealth.accounts.endpoints import router as accounts_router
     from navhealth.fleet.endpoints import router as fleet_router
@@ -156,14 +166,58 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
         }
         return JSONResponse(body, status_code=200 if ok else 503)
 
-    @app.get("/metrics", tags=["operations"])
+    @app.get("/metrics", tags=["operations"], responses=error_responses(401, 403))
     def metrics(request: Request) -> Response:
-        """Prometheus text format: jobs by state, durations, uploads, errors."""
+        """Prometheus text format: jobs by state, durations, uploads, errors.
+
+        Needs an admin user or an API key with the ``metrics`` scope, unless the client's
+        address is in ``NAVHEALTH_METRICS_OPEN_TO``.
+        """
+        if not _open_to(request, settings.metrics_open_to):
+            from navhealth.accounts import deps
+
+            with request.app.state.read_sessions() as s:
+                principal = deps.get_principal(request, s)
+            deps.require(principal, "metrics")
         return Response(
             generate_latest(request.app.state.metrics.registry), media_type=CONTENT_TYPE_LATEST
         )
 
     return app
+
+
+def _open_to(request: Request, networks: str) -> bool:
+    """Whether the client's address is in the comma list ``networks``."""
+    import ipaddress
+
+    if not networks.strip() or request.client is None:
+        return False
+    try:
+        addr = ipaddress.ip_address(request.client.host)
+    except ValueError:
+        return False
+    for item in networks.split(","):
+        try:
+            if item.strip() and addr in ipaddress.ip_network(item.strip(), strict=False):
+                return True
+        except ValueError:
+            log.warning("NAVHEALTH_METRICS_OPEN_TO: %r is not an address or network", item)
+    return False
+
+
+def _login_throttle(settings: Settings) -> Any:
+    """Sign-in back-off state: one throttle per user name, a laxer one per client address."""
+    from types import SimpleNamespace
+
+    from navhealth.accounts.throttle import LoginThrottle
+
+    def make(n: int) -> LoginThrottle:
+        return LoginThrottle(n, settings.login_backoff_s, settings.login_backoff_max_s)
+
+    return SimpleNamespace(
+        users=make(settings.login_max_failures),
+        addresses=make(settings.login_max_failures_per_address),
+    )
 
 
 def _count_error(app: FastAPI, status: int) -> None:

@@ -68,11 +68,12 @@ def test_fleet_views(client, settings):
     assert client.get("/api/v1/aircraft/RD-1/sensors/nope/model", headers=h).status_code == 422
 
 
-def test_healthz_metrics_openapi(client):
+def test_healthz_metrics_openapi(client, settings):
     r = client.get("/healthz")
     assert r.status_code == 200 and r.json()["database"] == "ok"
     assert r.json()["queue"].startswith("ok")
-    m = client.get("/metrics").text
+    _, scraper = make_org(settings.database_url, scopes=("metrics",))  # authenticated (#16 L)
+    m = client.get("/metrics", headers=auth(scraper)).text
     for name in (
         'navhealth_jobs{state="succeeded"}',
         "navhealth_uploads_total",

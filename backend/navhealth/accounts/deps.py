@@ -7,19 +7,24 @@ session's CSRF token (header ``X-CSRF-Token`` or form field ``csrf_token``).
 
 from __future__ import annotations
 
+import hashlib
+import math
 import secrets
 from collections.abc import Iterator
+from datetime import timedelta
 from typing import Annotated, Any
 
 from fastapi import Depends, Request, Response
 from itsdangerous import BadSignature, URLSafeTimedSerializer
+from sqlalchemy import delete, select, update
 from sqlalchemy.orm import Session
 
 from navhealth.config import Settings
-from navhealth.errors import Forbidden, Unauthorized
+from navhealth.db import utcnow
+from navhealth.errors import Forbidden, TooManyRequests, Unauthorized
 
 from . import security, service
-from .models import User
+from .models import User, UserSession
 
 UNSAFE = {"POST", "PUT", "PATCH", "DELETE"}
 
@@ -28,9 +33,15 @@ def get_settings_dep(request: Request) -> Settings:
     return request.app.state.settings
 
 
+#: methods whose unit of work reads (SQLite: DEFERRED, no write lock; see db.read_only)
+SAFE = {"GET", "HEAD", "OPTIONS"}
+
+
 def get_session(request: Request) -> Iterator[Session]:
     """One unit of work per request: committed before the response is sent."""
-    session = request.app.state.sessions()
+    state = request.app.state
+    factory = state.read_sessions if request.method in SAFE else state.sessions
+    session = factory()
     try:
         yield session
         session.commit()
@@ -51,9 +62,28 @@ def _serializer(settings: Settings) -> URLSafeTimedSerializer:
     return URLSafeTimedSerializer(settings.secret_key, salt="navhealth-session")
 
 
-def start_session(response: Response, settings: Settings, user: User) -> str:
-    """Set the session cookie for ``user`` on ``response``; returns the session's CSRF token."""
+def _session_key(nonce: str) -> str:
+    return hashlib.sha256(nonce.encode()).hexdigest()
+
+
+def start_session(response: Response, settings: Settings, user: User, *, db: Session) -> str:
+    """Set the session cookie for ``user`` on ``response``; returns the session's CSRF token.
+
+    The session is recorded in ``user_sessions`` (in ``db``'s unit of work): the cookie is
+    valid only while that row is unrevoked and unexpired.
+    """
     nonce = secrets.token_urlsafe(16)
+    now = utcnow()
+    db.execute(delete(UserSession).where(UserSession.expires_at < now))  # housekeeping
+    db.add(
+        UserSession(
+            id=_session_key(nonce),
+            user_id=user.id,
+            created_at=now,
+            expires_at=now + timedelta(seconds=settings.session_max_age_s),
+        )
+    )
+    db.flush()
     value = _serializer(settings).dumps({"u": user.id, "n": nonce})
     response.set_cookie(
         settings.session_cookie,
@@ -67,10 +97,59 @@ def start_session(response: Response, settings: Settings, user: User) -> str:
     return security.csrf_token(settings.secret_key, nonce)
 
 
-def end_session(response: Response, settings: Settings) -> None:
+def end_session(response: Response, settings: Settings, *, request: Request, db: Session) -> None:
+    """Revoke the request's session server-side and remove its cookie."""
+    data = read_session(request, settings)
+    if data is not None:
+        db.execute(
+            update(UserSession)
+            .where(UserSession.id == _session_key(data["n"]), UserSession.revoked_at.is_(None))
+            .values(revoked_at=utcnow())
+        )
     response.delete_cookie(
         settings.session_cookie, path="/", secure=settings.cookie_secure, httponly=True
     )
+
+
+def session_user(request: Request, db: Session) -> User | None:
+    """The active user of the request's session cookie, if the session is still valid."""
+    data = read_session(request, request.app.state.settings)
+    if data is None:
+        return None
+    row = db.get(UserSession, _session_key(data["n"]))
+    if row is None or row.revoked_at is not None or row.expires_at <= utcnow():
+        return None
+    if row.user_id != data["u"]:
+        return None
+    user = db.get(User, row.user_id)
+    return user if user is not None and user.active else None
+
+
+def login_user(request: Request, db: Session, *, username: str, password: str) -> User:
+    """Check a sign-in with back-off per user name and per client address.
+
+    Raises 429 (``Retry-After``) while either is locked, without checking the password; 401
+    for a wrong name or password. The argon2 check runs after ``db``'s transaction has ended,
+    so it never holds a database lock (SQLite: the write lock) for its ~0.5 s.
+    """
+    throttle = request.app.state.login_throttle
+    user_key = f"user:{username.casefold()}"
+    addr_key = f"addr:{request.client.host if request.client else 'unknown'}"
+    wait = max(throttle.users.retry_after(user_key), throttle.addresses.retry_after(addr_key))
+    if wait > 0:
+        seconds = math.ceil(wait)
+        raise TooManyRequests(
+            f"too many failed sign-ins: try again in {seconds} s", retry_after=seconds
+        )
+    user = db.scalar(select(User).where(User.username == username))
+    db.commit()  # end the read transaction before the slow hash
+    if not service.password_ok(user, password):
+        throttle.users.failed(user_key)
+        throttle.addresses.failed(addr_key)
+        raise Unauthorized("wrong username or password")
+    throttle.users.succeeded(user_key)
+    assert user is not None
+    return user
 
 
 def read_session(request: Request, settings: Settings) -> dict[str, Any] | None:
@@ -117,13 +196,11 @@ def get_principal(request: Request, session: DbSession) -> service.Principal:
         if principal is None:
             raise Unauthorized("invalid or revoked API key")
         return principal
-    data = read_session(request, settings)
-    if data is not None:
-        user = session.get(User, data["u"])
-        if user is not None and user.active:
-            if request.method in UNSAFE and not getattr(request.state, "csrf_in_form", False):
-                check_csrf(request, settings, request.headers.get("x-csrf-token"))
-            return service.user_principal(user)
+    user = session_user(request, session)
+    if user is not None:
+        if request.method in UNSAFE and not getattr(request.state, "csrf_in_form", False):
+            check_csrf(request, settings, request.headers.get("x-csrf-token"))
+        return service.user_principal(user)
     raise Unauthorized("authentication required: send 'Authorization: Bearer <api key>'")
 
 

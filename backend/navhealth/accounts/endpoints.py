@@ -4,9 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request, Response
 
-from navhealth.errors import Unauthorized
-
-from . import deps, service
+from . import deps
 from .models import Org
 from .schemas import LoginIn, SessionOut, WhoAmI
 
@@ -16,10 +14,8 @@ router = APIRouter(prefix="/api/v1", tags=["accounts"])
 @router.post("/session", response_model=SessionOut)
 def login(body: LoginIn, request: Request, response: Response, session: deps.DbSession):
     """Sign in with username and password: sets the session cookie, returns the CSRF token."""
-    user = service.authenticate_user(session, username=body.username, password=body.password)
-    if user is None:
-        raise Unauthorized("wrong username or password")
-    token = deps.start_session(response, request.app.state.settings, user)
+    user = deps.login_user(request, session, username=body.username, password=body.password)
+    token = deps.start_session(response, request.app.state.settings, user, db=session)
     org = session.get(Org, user.org_id)
     return SessionOut(
         user=user.id,
@@ -31,8 +27,9 @@ def login(body: LoginIn, request: Request, response: Response, session: deps.DbS
 
 
 @router.delete("/session", status_code=204)
-def logout(request: Request, response: Response) -> Response:
-    deps.end_session(response, request.app.state.settings)
+def logout(request: Request, response: Response, session: deps.DbSession) -> Response:
+    """Sign out: the session is revoked server-side (the cookie stops working everywhere)."""
+    deps.end_session(response, request.app.state.settings, request=request, db=session)
     response.status_code = 204
     return response
 

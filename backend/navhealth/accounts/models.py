@@ -10,7 +10,8 @@ from sqlalchemy.orm import Mapped, mapped_column
 from navhealth.db import Base, new_id, utcnow
 
 ROLES = ("viewer", "engineer", "admin")
-SCOPES = ("upload", "read")
+#: API-key scopes; ``metrics`` lets a Prometheus scraper read ``/metrics``
+SCOPES = ("upload", "read", "metrics")
 
 
 class Org(Base):
@@ -50,3 +51,19 @@ class ApiKey(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     revoked_at: Mapped[datetime | None] = mapped_column(default=None)
     last_used_at: Mapped[datetime | None] = mapped_column(default=None)
+
+
+class UserSession(Base):
+    """A signed-in browser session; the cookie is only valid while its row is unrevoked.
+
+    ``id`` is the SHA-256 hex of the nonce the signed cookie carries (the nonce itself is not
+    stored). Signing out sets ``revoked_at``, so a copied cookie stops working at once.
+    """
+
+    __tablename__ = "user_sessions"
+
+    id: Mapped[str] = mapped_column(String(64), primary_key=True)
+    user_id: Mapped[str] = mapped_column(ForeignKey("users.id", ondelete="CASCADE"), index=True)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    expires_at: Mapped[datetime]
+    revoked_at: Mapped[datetime | None] = mapped_column(default=None)

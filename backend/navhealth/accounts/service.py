@@ -18,10 +18,14 @@ from .models import ROLES, SCOPES, ApiKey, Org, User
 ROLE_PERMISSIONS = {
     "viewer": {"read"},
     "engineer": {"read", "upload", "reprocess", "acknowledge"},
-    "admin": {"read", "upload", "reprocess", "acknowledge", "admin"},
+    "admin": {"read", "upload", "reprocess", "acknowledge", "admin", "metrics"},
 }
 #: what each API-key scope allows (``upload`` covers re-running a tail's analyses)
-SCOPE_PERMISSIONS = {"read": {"read"}, "upload": {"upload", "reprocess"}}
+SCOPE_PERMISSIONS = {
+    "read": {"read"},
+    "upload": {"upload", "reprocess"},
+    "metrics": {"metrics"},
+}
 
 
 @dataclass(frozen=True)
@@ -74,13 +78,20 @@ def create_user(session: Session, *, org: Org, username: str, password: str, rol
 
 
 def authenticate_user(session: Session, *, username: str, password: str) -> User | None:
+    """The active user with this name and password, or None (same cost either way)."""
     user = session.scalar(select(User).where(User.username == username))
+    return user if password_ok(user, password) else None
+
+
+def password_ok(user: User | None, password: str) -> bool:
+    """Whether ``password`` is the (active) user's; argon2 work even when there is no user.
+
+    Pure computation on the loaded row: callers run it outside any database transaction.
+    """
     if user is None:
         security.verify_password(_dummy_hash(), password)  # same cost whether or not it exists
-        return None
-    if not user.active or not security.verify_password(user.password_hash, password):
-        return None
-    return user
+        return False
+    return bool(user.active and security.verify_password(user.password_hash, password))
 
 
 @lru_cache(maxsize=1)

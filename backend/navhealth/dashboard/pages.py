@@ -37,7 +37,7 @@ from navhealth.accounts import deps
 from navhealth.accounts import service as accounts
 from navhealth.accounts.models import ROLES, ApiKey, Org, User
 from navhealth.accounts.service import Principal
-from navhealth.errors import NavHealthError, NotFound
+from navhealth.errors import NavHealthError, NotFound, TooManyRequests, Unauthorized
 from navhealth.fleet import service as fleet
 from navhealth.flights import service as flights_service
 from navhealth.sensor_model import SENSORS
@@ -131,11 +131,8 @@ def _lang(request: Request) -> str:
 
 def _page(request: Request, session: Any) -> Page | None:
     settings = request.app.state.settings
-    data = deps.read_session(request, settings)
-    if data is None:
-        return None
-    user = session.get(User, data["u"])
-    if user is None or not user.active:
+    user = deps.session_user(request, session)  # None for a signed-out (revoked) session
+    if user is None:
         return None
     csrf = deps.session_csrf_token(request, settings) or ""
     return Page(
@@ -250,10 +247,23 @@ async def login_submit(request: Request, session: deps.DbSession) -> Response:
     username = str(form.get("username") or "")
     password = str(form.get("password") or "")
     nxt = _safe_next(str(form.get("next") or "/"))
-    user = await run_in_threadpool(
-        accounts.authenticate_user, session, username=username, password=password
-    )
-    if user is None:
+    try:  # back-off per user and address (issue 16 M8); the hash runs outside a transaction
+        user = await run_in_threadpool(
+            deps.login_user, request, session, username=username, password=password
+        )
+    except TooManyRequests as exc:
+        resp = render(
+            request,
+            "login.html",
+            None,
+            http_status=429,
+            next=nxt,
+            login_csrf=token,
+            error=exc.detail,
+        )
+        resp.headers["Retry-After"] = str(exc.extra["retry_after"])
+        return resp
+    except Unauthorized:
         return render(
             request,
             "login.html",
@@ -264,27 +274,27 @@ async def login_submit(request: Request, session: deps.DbSession) -> Response:
             error=translator(_lang(request))("wrong_login"),
         )
     resp = secure(RedirectResponse(nxt, status_code=303))
-    deps.start_session(resp, request.app.state.settings, user)
+    deps.start_session(resp, request.app.state.settings, user, db=session)
     resp.delete_cookie(LOGIN_CSRF_COOKIE, path="/login")
     return resp
 
 
 @router.post("/logout")
-async def logout(request: Request) -> Response:
+async def logout(request: Request, session: deps.DbSession) -> Response:
     form = await request.form()
     settings = request.app.state.settings
     if deps.read_session(request, settings) is not None:
         deps.check_csrf(request, settings, str(form.get("csrf_token") or ""))
     resp = secure(RedirectResponse("/login", status_code=303))
-    deps.end_session(resp, settings)
+    await run_in_threadpool(deps.end_session, resp, settings, request=request, db=session)
     return resp
 
 
 @router.get("/logout")
-def logout_get(request: Request) -> Response:
-    """Signing out is harmless, so a plain link works too (the cookie is removed)."""
+def logout_get(request: Request, session: deps.DbSession) -> Response:
+    """Signing out is harmless, so a plain link works too (the session is revoked)."""
     resp = secure(RedirectResponse("/login", status_code=303))
-    deps.end_session(resp, request.app.state.settings)
+    deps.end_session(resp, request.app.state.settings, request=request, db=session)
     return resp
 
 
@@ -588,6 +598,7 @@ async def upload_file(request: Request, session: deps.DbSession) -> Response:
     try:
         deps.check_csrf(request, settings, request.headers.get("x-csrf-token"))
         deps.require(page.principal, "upload")
+        session.commit()  # no transaction (SQLite: write lock) held while the body streams
         upload, fields = await receive_upload(
             request.headers, request.stream(), app.state.store, settings.max_upload_bytes
         )
@@ -603,6 +614,7 @@ async def upload_file(request: Request, session: deps.DbSession) -> Response:
             uploaded_by=page.user.id,
             max_attempts=settings.max_attempts,
             dispatch=app.state.dispatch,
+            max_upload_bytes=settings.max_upload_bytes,
         )
     except NavHealthError as exc:
         session.rollback()

@@ -11,7 +11,8 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from navhealth.db import utcnow
-from navhealth.errors import NotFound
+from navhealth.errors import InvalidInput, NotFound
+from navhealth.flightlog.identifiers import identifier_problem
 from navhealth.sensor_model import SENSORS, SensorModel, default_model, parse_model
 
 from .models import Aircraft, PooledIdentification, SensorModelVersion, SensorUnit
@@ -41,6 +42,9 @@ def get_or_create_aircraft(
     where = (Aircraft.org_id == org_id, Aircraft.tail == tail)
     ac = session.scalar(select(Aircraft).where(*where))
     if ac is None:
+        why = identifier_problem("tail", tail)  # the rules every log's tail meets (M2)
+        if why is not None:
+            raise InvalidInput(why)
         try:
             with session.begin_nested():
                 ac = Aircraft(org_id=org_id, tail=tail, aircraft_type=aircraft_type)

@@ -69,6 +69,9 @@ async def upload_flight(
 ) -> UploadOut:
     """Upload a flight log (multipart ``file`` or a raw ``application/zip`` body)."""
     deps.require(principal, "upload")
+    # end the authentication's transaction: on SQLite it holds the write lock, and the body
+    # may take minutes to arrive (issue 16 H2); register_upload starts its own
+    session.commit()
     app = request.app
     settings = app.state.settings
     metrics = app.state.metrics

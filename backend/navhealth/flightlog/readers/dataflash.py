@@ -14,7 +14,7 @@ of the fixes. Initial attitude: ``ATT`` (the autopilot's estimate) at the first 
 from __future__ import annotations
 
 import contextlib
-import io
+import logging
 import math
 import os
 import tempfile
@@ -34,7 +34,9 @@ from ._common import (
     gps_week_to_posix,
     load_bytes,
 )
+from ._quiet import output_to_debug_log
 
+log = logging.getLogger(__name__)
 FORMAT = "ardupilot.dataflash"
 HEAD = b"\xa3\x95\x80"  # message header + the FMT message type that opens every log
 
@@ -84,7 +86,10 @@ def read_dataflash(source: Path | bytes, limits: Limits) -> FlightLog:
         msgs: list[str] = []
         errs: list[tuple[float | None, int, int]] = []
         new_gps = None
-        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        # pymavlink's Cython indexer prints damage reports from C, past any redirect; the
+        # Python indexer (about 10 % slower overall) prints them where the redirect catches them
+        os.environ["PYMAVLINK_FAST_INDEX"] = "0"
+        with output_to_debug_log(log, "pymavlink"):
             r = DFReader.DFReader_binary(path, zero_time_base=False)
             while True:
                 m = r.recv_match(type=_TYPES)

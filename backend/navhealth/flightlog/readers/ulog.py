@@ -16,8 +16,8 @@ as an initial value only.
 
 from __future__ import annotations
 
-import contextlib
 import io
+import logging
 import math
 from pathlib import Path
 
@@ -27,7 +27,9 @@ from ..errors import Problem
 from ..limits import Limits
 from ..log import FlightLog
 from ._common import AttitudeHint, Parts, build_log, fail, load_bytes
+from ._quiet import output_to_debug_log
 
+log = logging.getLogger(__name__)
 FORMAT = "px4.ulog"
 MAGIC = b"ULog\x01\x12\x35"
 
@@ -70,7 +72,7 @@ def read_ulog(source: Path | bytes, limits: Limits) -> FlightLog:
     if not content.startswith(MAGIC):
         raise fail([Problem(member, None, None, "not a ULog file (bad magic bytes)")], name)
     try:
-        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        with output_to_debug_log(log, "pyulog"):
             ulog = ULog(io.BytesIO(content), _TOPICS, parse_header_only=False)
     except Exception as exc:  # pyulog raises assorted errors on damaged files
         raise fail(
