@@ -11,7 +11,7 @@ from fastapi.responses import FileResponse, RedirectResponse, Response
 from starlette.concurrency import run_in_threadpool
 
 from navhealth.accounts import deps
-from navhealth.accounts import service as accounts
+from navhealth.errors import TooManyRequests, Unauthorized
 
 from .i18n import normalize_lang, translator
 from .web import (
@@ -91,10 +91,23 @@ async def login_submit(request: Request, session: deps.DbSession) -> Response:
     username = str(form.get("username") or "")
     password = str(form.get("password") or "")
     nxt = safe_next(str(form.get("next") or "/"))
-    user = await run_in_threadpool(
-        accounts.authenticate_user, session, username=username, password=password
-    )
-    if user is None:
+    try:  # back-off per user and address (issue 16 M8); the hash runs outside a transaction
+        user = await run_in_threadpool(
+            deps.login_user, request, session, username=username, password=password
+        )
+    except TooManyRequests as exc:
+        resp = render(
+            request,
+            "login.html",
+            None,
+            http_status=429,
+            next=nxt,
+            login_csrf=token,
+            error=exc.detail,
+        )
+        resp.headers["Retry-After"] = str(exc.extra["retry_after"])
+        return resp
+    except Unauthorized:
         return render(
             request,
             "login.html",
@@ -105,27 +118,27 @@ async def login_submit(request: Request, session: deps.DbSession) -> Response:
             error=translator(request_lang(request))("wrong_login"),
         )
     resp = secure(RedirectResponse(nxt, status_code=303))
-    deps.start_session(resp, request.app.state.settings, user)
+    deps.start_session(resp, request.app.state.settings, user, db=session)
     resp.delete_cookie(LOGIN_CSRF_COOKIE, path="/login")
     return resp
 
 
 @router.post("/logout")
-async def logout(request: Request) -> Response:
+async def logout(request: Request, session: deps.DbSession) -> Response:
     form = await request.form()
     settings = request.app.state.settings
     if deps.read_session(request, settings) is not None:
         deps.check_csrf(request, settings, str(form.get("csrf_token") or ""))
     resp = secure(RedirectResponse("/login", status_code=303))
-    deps.end_session(resp, settings)
+    await run_in_threadpool(deps.end_session, resp, settings, request=request, db=session)
     return resp
 
 
 @router.get("/logout")
-def logout_get(request: Request) -> Response:
-    """Signing out is harmless, so a plain link works too (the cookie is removed)."""
+def logout_get(request: Request, session: deps.DbSession) -> Response:
+    """Signing out is harmless, so a plain link works too (the session is revoked)."""
     resp = secure(RedirectResponse("/login", status_code=303))
-    deps.end_session(resp, request.app.state.settings)
+    deps.end_session(resp, request.app.state.settings, request=request, db=session)
     return resp
 
 

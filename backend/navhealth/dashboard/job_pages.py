@@ -47,6 +47,7 @@ async def upload_file(request: Request, session: deps.DbSession) -> Response:
     try:
         deps.check_csrf(request, settings, request.headers.get("x-csrf-token"))
         deps.require(page.principal, "upload")
+        session.commit()  # no transaction (SQLite: write lock) held while the body streams
         upload, fields = await receive_upload(
             request.headers, request.stream(), app.state.store, settings.max_upload_bytes
         )
@@ -62,6 +63,7 @@ async def upload_file(request: Request, session: deps.DbSession) -> Response:
             uploaded_by=page.user.id,
             max_attempts=settings.max_attempts,
             dispatch=app.state.dispatch,
+            max_upload_bytes=settings.max_upload_bytes,
         )
     except NavHealthError as exc:
         session.rollback()

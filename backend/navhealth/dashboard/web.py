@@ -114,11 +114,8 @@ def request_lang(request: Request) -> str:
 
 def current_page(request: Request, session: Any) -> Page | None:
     settings = request.app.state.settings
-    data = deps.read_session(request, settings)
-    if data is None:
-        return None
-    user = session.get(User, data["u"])
-    if user is None or not user.active:
+    user = deps.session_user(request, session)  # None for a signed-out (revoked) session
+    if user is None:
         return None
     csrf = deps.session_csrf_token(request, settings) or ""
     return Page(
