@@ -114,7 +114,9 @@ def _summary_table(doc: dict) -> str:
     lines = [
         f"{doc['tail']} {doc['flight_id']}: {doc['duration_s']:.0f} s, "
         f"flight state {doc['summary']['state'].upper()}"
+        + (" - INSUFFICIENT DATA" if doc.get("insufficient_data") else "")
     ]
+    lines += [f"  insufficient data: {r}" for r in doc.get("insufficient_data_reasons") or []]
     lines.append(
         f"  {'unit':<11s} {'state':<12s} {'beta_S max':>10s} {'F_S max':>8s} "
         f"{'tol fail':>8s} {'1st viol':>8s} {'onset s':>8s}  identified tau [95 %]"
@@ -135,6 +137,7 @@ def _summary_table(doc: dict) -> str:
             tau = f"- ({v.get('identified_reason', 'not identified')})"
         note = f" (affected by {v['affected_by']})" if v.get("affected_by") else ""
         note += " (ambiguous)" if v.get("ambiguous") else ""
+        note += " (insufficient data)" if v.get("insufficient_data") else ""
         lines.append(
             f"  {name:<11s} {v['state']:<12s} {num(v.get('beta_S_max')):>10s} "
             f"{num(v.get('F_S_max')):>8s} {num(v['tolerances']['F_S_failed']):>8s} "

@@ -32,6 +32,7 @@ from navhealth.diagnostics.sensors import (
     estimate_envelope,
     sensor_series,
 )
+from navhealth.diagnostics.sufficiency import mark_insufficient
 from navhealth.diagnostics.tolerances import tolerances_for
 from navhealth.estimation import (
     CHANNELS,
@@ -78,6 +79,8 @@ class Report:
     options: CycleOptions
     advisories: list[dict[str, Any]] = field(default_factory=list)
     tolerances: dict[str, Any] = field(default_factory=dict)
+    #: why some statistic had too little data (diagnostics.sufficiency); empty when none
+    insufficient: list[str] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         """The ``navhealth.report/1`` document (../shared/DESIGN.md section 6)."""
@@ -98,6 +101,8 @@ class Report:
                 "glitches": self.glitches,
                 "advisories": self.advisories,
                 "summary": self.summary(),
+                "insufficient_data": bool(self.insufficient),
+                "insufficient_data_reasons": list(self.insufficient),
                 "tolerances": {
                     "gamma2": GAMMA2,
                     "eta2_N": eta2(self.options.window, self.options.tolerance_rule),
@@ -355,6 +360,14 @@ def analyze_flight(
             sensors[name]["identified_reason"] = reason
         if acf is not None:
             sensors[name]["acf"] = acf
+    insufficient = mark_insufficient(
+        sensors,
+        channels,
+        imu_axes=SENSORS,
+        window_s=window_s,
+        N=options.window,
+        duration_s=log.duration_s,
+    )
     m = log.manifest
     advice = advisories({**decisions, **units}, imu_serial=m.imu_serial, gnss_serial=m.gnss_serial)
     progress("done", 1.0)
@@ -369,6 +382,7 @@ def analyze_flight(
         advisories=advice,
         tolerances=tolerances,
         options=options,
+        insufficient=insufficient,
     )
 
 
