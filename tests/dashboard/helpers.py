@@ -114,3 +114,41 @@ def login(client: Any, username: str, password: str = PASSWORD) -> str:
     assert r.status_code == 303, r.text
     page = client.get("/")
     return re.search(r'name="csrf_token" value="([^"]+)"', page.text).group(1)
+
+
+@functools.lru_cache(maxsize=4)
+def short_flight_zip(seconds: float, *, tail: str, seed: int = 7) -> bytes:
+    """The first ``seconds`` of a simulated flight as a v1 log (too short to judge)."""
+    import dataclasses as dc
+
+    from navhealth.flightlog import write_flightlog
+    from navhealth.simulation import simulate_flight
+
+    log = simulate_flight(
+        duration_s=600.0,
+        seed=seed,
+        tail=tail,
+        flight_id=f"{tail}-short",
+        start_utc="2026-11-20T08:00:00Z",
+        imu_hz=50.0,
+        gnss_hz=5.0,
+    )
+    t0 = log.imu.t[0]
+    ki, g = log.imu.t <= t0 + seconds, log.gnss
+    kg = g.t <= t0 + seconds
+    gnss = dc.replace(
+        g,
+        t=g.t[kg],
+        lat_deg=g.lat_deg[kg],
+        lon_deg=g.lon_deg[kg],
+        alt_m=g.alt_m[kg],
+        v_n=g.v_n[kg],
+        sigma_pos=None if g.sigma_pos is None else g.sigma_pos[kg],
+        sigma_vel=None if g.sigma_vel is None else g.sigma_vel[kg],
+    )
+    imu = dc.replace(log.imu, t=log.imu.t[ki], dv=log.imu.dv[ki], dtheta=log.imu.dtheta[ki])
+    short = dc.replace(log, imu=imu, gnss=gnss, truth=None, air=None)
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / "f.zip"
+        write_flightlog(p, short)
+        return p.read_bytes()

@@ -141,3 +141,11 @@ def test_prognosis_leaves_out_flights_explained_by_another_sensor():
     fs[5]["relation"] = None  # the same flight as the sensor's own: beyond the failed line
     prog, n = sensor_prognosis(fs, breaks=[], limits=[("failed", 13.0)], duration_h={})
     assert n == 6 and prog.status == "beyond"
+
+
+def test_insufficient_data_is_not_drawn_serviceable():
+    assert drawn_category("serviceable", None, None, insufficient=True) == "insufficient"
+    assert drawn_category("serviceable", "serviceable", None, insufficient=True) == "insufficient"
+    # a verdict worse than serviceable stays (a flag beside the state, not a state)
+    assert drawn_category("failed", None, None, insufficient=True) == "failed"
+    assert drawn_category("serviceable", None, Relation("affected_by", "x"), True) == "affected"

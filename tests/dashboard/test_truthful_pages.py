@@ -122,3 +122,26 @@ def test_flight_page_evidence_is_readable(fleet):
         assert len(re.findall(r"\d+\.\d+", cell)) < 40, cell
     row = re.search(r'id="decision-gyro_y">(.*?)</tr>', table, re.S).group(1)
     assert "affected by accel_x" in row and "on its own statistic: failed" in row
+
+
+def test_a_six_second_log_is_shown_as_insufficient_data_not_serviceable(fleet):
+    from .helpers import short_flight_zip, upload, wait_jobs
+
+    c = fleet["client"]
+    job = upload(c, fleet["key_b"], short_flight_zip(6.0, tail="SHORT-1"))
+    wait_jobs(c, fleet["key_b"], [job["job"]])
+    login(c, "b-engineer")
+    fleet_page = c.get("/").text
+    row = re.search(r'data-tail="SHORT-1">(.*?)</tr>', fleet_page, re.S).group(1)
+    assert "state-serviceable" in row and "insufficient data" in row
+    page = c.get(f"/flights/{job['flight']}").text
+    assert 'id="insufficient"' in page
+    assert "shorter than the 120 s F_S window" in page
+    row = re.search(r'id="decision-accel_x">(.*?)</tr>', page, re.S).group(1)
+    assert "insufficient data" in row
+    ac = c.get("/aircraft/SHORT-1").text
+    assert "insufficient data" in ac
+    c.cookies.set("navhealth_lang", "ru")
+    page = c.get(f"/flights/{job['flight']}").text
+    assert "недостаточно данных" in page and "короче окна F_S (120 с)" in page
+    c.cookies.set("navhealth_lang", "en")

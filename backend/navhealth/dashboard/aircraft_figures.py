@@ -37,6 +37,8 @@ def point_note(p: dict[str, Any], t: Callable[..., str], state: Callable[[str | 
     if rel is not None:
         parts.append(t(rel.kind, other=rel.other))
     parts.append(t("decision_is", state=state(p.get("state"))))
+    if p.get("insufficient"):
+        parts.append(t("insufficient_data"))
     level = p.get("level")
     if level is not None and (level != p.get("state") or rel is not None):
         parts.append(
@@ -59,6 +61,7 @@ def aircraft_figures(view: dict[str, Any], lang: str) -> None:
 
     names = {s: state(s) for s in ("serviceable", "degraded", "failed")}
     names["affected"] = t("affected_legend")
+    names["insufficient"] = t("insufficient_data")
     xtitle = t("ax_flight_hours")
     for s in view["sensors"]:
         figs = {}

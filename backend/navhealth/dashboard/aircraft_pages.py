@@ -17,6 +17,8 @@ from .actions import record_action
 from .aircraft_figures import aircraft_figures
 from .aircraft_queries import aircraft_view
 from .fleet_queries import fleet_rows
+from .i18n import state_name
+from .report_words import advisory_text
 from .web import check_form, current_page, error_page, render, secure, to_login
 
 router = APIRouter(include_in_schema=False)
@@ -48,6 +50,8 @@ def aircraft_page(tail: str, request: Request, session: deps.DbSession) -> Respo
         return error_page(request, page, 404, f"no aircraft {tail!r}")
     view = aircraft_view(session, aircraft=ac)
     aircraft_figures(view, page.lang)
+    for a in view["advisories"]:
+        a["text"] = advisory_text(a["text"], page.lang, lambda s: state_name(page.lang, s))
     return render(request, "aircraft.html", page, ac=ac, view=view)
 
 

@@ -29,7 +29,13 @@ from .query_common import (
     iso,
     maintenance_times,
 )
-from .sensor_trends import TOLERANCE_METRICS, flight_verdicts, mark_sensor_points, sensor_prognosis
+from .sensor_trends import (
+    TOLERANCE_METRICS,
+    flight_verdicts,
+    insufficient_flights,
+    mark_sensor_points,
+    sensor_prognosis,
+)
 from .trends import Prognosis, format_hours
 
 
@@ -145,6 +151,7 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
         for s, pts in tau_series:
             for p in pts:
                 p["lo"], p["hi"] = cis.get((p["flight"], s), (None, None))
+    insufficient = insufficient_flights(session, Flight.aircraft_id == aircraft.id)
     report = _latest_report(session, aircraft.id)
     model = _current_model(session, aircraft, report)
     events = maintenance_times(session, [aircraft.id])[aircraft.id]
@@ -177,6 +184,7 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
                 "state": fs[-1]["state"] if fs else None,
                 "level": fs[-1]["level"] if fs else None,
                 "relation": fs[-1]["relation"] if fs else None,
+                "insufficient": fs[-1]["insufficient"] if fs else False,
                 "limits": limits,
                 "bias_sigma": axis.get("bias_sigma"),
                 "tau_s": axis.get("tau_s"),
@@ -206,6 +214,7 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
                 "duration_min": (f.duration_s or 0.0) / 60.0,
                 "status": f.status,
                 "condition": f.condition,
+                "insufficient": f.id in insufficient,
                 "imu_serial": f.imu_serial,
             }
             for f in reversed(flights)

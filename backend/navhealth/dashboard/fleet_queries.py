@@ -20,7 +20,12 @@ from navhealth.flights.models import Advisory, AdvisoryAction, Flight, MetricVal
 from navhealth.sensor_model import SENSORS
 
 from .query_common import GLYPH_FLIGHTS, STATE_ORDER, core_rows, hours_at, iso, maintenance_times
-from .sensor_trends import TOLERANCE_METRICS, flight_verdicts, sensor_prognosis
+from .sensor_trends import (
+    TOLERANCE_METRICS,
+    flight_verdicts,
+    insufficient_flights,
+    sensor_prognosis,
+)
 from .trends import Prognosis, format_hours, sparkline
 
 
@@ -63,6 +68,9 @@ def fleet_rows(session: Session, *, org_id: str) -> list[dict[str, Any]]:
         done = [f for f in fl if f.status == "analyzed"]
         latest[ac] = done[-1] if done else None
     open_counts = open_advisory_counts(session, org_id=org_id)
+    insufficient = insufficient_flights(
+        session, Flight.id.in_([f.id for f in latest.values() if f is not None])
+    )
     maint = maintenance_times(session, ids)
     due = nearest_limits(session, org_id=org_id, flights=by_ac, events=maint)
     rows = []
@@ -82,6 +90,7 @@ def fleet_rows(session: Session, *, org_id: str) -> list[dict[str, Any]]:
                 "aircraft_type": a.aircraft_type or "",
                 "condition": lat.condition if lat else None,
                 "condition_rank": STATE_ORDER.get(lat.condition if lat else "", -1),
+                "insufficient": lat is not None and lat.id in insufficient,
                 "flights": len(fl),
                 "pending": sum(1 for f in fl if f.status in ("queued", "running")),
                 "last_flight": last.id if last else None,

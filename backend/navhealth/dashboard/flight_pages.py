@@ -18,6 +18,7 @@ from .evidence import evidence_lines, tolerance_rows
 from .figures import flight_figures, series_from_stored
 from .flight_queries import flight_view
 from .i18n import state_name, translator
+from .report_words import advisory_text, identification_reason, insufficient_reason
 from .web import Page, current_page, error_page, render, secure, to_login
 
 router = APIRouter(include_in_schema=False)
@@ -47,7 +48,17 @@ def flight_page(flight_id: str, request: Request, session: deps.DbSession) -> Re
     def state(s: str | None) -> str:
         return state_name(page.lang, s)
 
+    lang = page.lang
+    report = view["report"] or {}
+    view["insufficient_reasons"] = [
+        insufficient_reason(r, lang) for r in report.get("insufficient_data_reasons") or []
+    ]
+    view["advisories"] = [
+        {**a, "text": advisory_text(str(a.get("text", "")), lang, state)}
+        for a in report.get("advisories") or []
+    ]
     for d in view["decisions"]:
+        d["identified_reason"] = identification_reason(d["identified_reason"], lang)
         d["evidence_lines"] = evidence_lines(d["evidence"], t, state)
         d["tolerance_rows"] = tolerance_rows(d["tolerances"], state)
         d["relation_text"] = relation_text(d["relation"], t)

@@ -12,6 +12,8 @@ a primary fault. A trend point must show what the sensor's *own* statistic said,
   another sensor explains it (never green, whatever the relabelled state), else the worse of
   the decision's state and the own level (a decision that failed the sensor on causal
   evidence with its F_S below the line is still drawn failed);
+* a flight whose report flags the sensor ``insufficient_data`` (no F_S to judge) is drawn
+  ``insufficient``, not serviceable;
 * :func:`relation_of` reads the relation fields of a report entry.
 """
 
@@ -56,8 +58,13 @@ def worst(*states: str | None) -> str | None:
     return max(known, key=LEVEL_ORDER.__getitem__) if known else None
 
 
-def drawn_category(state: str | None, level: str | None, relation: Relation | None) -> str | None:
-    """What a point is drawn as: ``affected``, ``serviceable``, ``degraded``, ``failed`` or None.
+def drawn_category(
+    state: str | None,
+    level: str | None,
+    relation: Relation | None,
+    insufficient: bool = False,
+) -> str | None:
+    """What a point is drawn as: ``affected``, ``insufficient``, a state, or None.
 
     Parameters
     ----------
@@ -68,10 +75,16 @@ def drawn_category(state: str | None, level: str | None, relation: Relation | No
     relation : Relation or None
         The report's relation; ``affected_by`` draws the point as ``affected`` (its own level
         goes in the hover text), ``secondary_to`` keeps the state's colour.
+    insufficient : bool
+        The report's ``insufficient_data`` for the sensor on that flight: a point that would
+        be drawn serviceable is drawn ``insufficient`` instead (its statistic said nothing).
     """
     if relation is not None and relation.kind == "affected_by":
         return "affected"
-    return worst(state, level)
+    drawn = worst(state, level)
+    if insufficient and drawn in (None, "serviceable"):
+        return "insufficient"
+    return drawn
 
 
 def relation_of(affected_by: Any, secondary_to: Any) -> Relation | None:

@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from navhealth.flights.models import Flight, FlightResult
+from navhealth.flights.models import Flight, FlightReport, FlightResult
 
 from .point_states import Relation, drawn_category, own_level, relation_of
 from .query_common import core_rows
@@ -27,6 +27,7 @@ __all__ = [
     "TOLERANCE_METRICS",
     "Verdict",
     "flight_verdicts",
+    "insufficient_flights",
     "mark_sensor_points",
     "sensor_prognosis",
 ]
@@ -37,6 +38,7 @@ class Verdict(NamedTuple):
 
     state: str | None
     relation: Relation | None
+    insufficient: bool = False
 
 
 def flight_verdicts(
@@ -59,14 +61,26 @@ def flight_verdicts(
             FlightResult.state,
             data["affected_by"].as_string(),
             data["secondary_to"].as_string(),
+            data["insufficient_data"].as_boolean(),
         )
         .join(Flight, Flight.id == FlightResult.flight_id)
         .where(*where)
     )
     return {
-        (fid, name): Verdict(state, relation_of(aff, sec))
-        for fid, name, state, aff, sec in core_rows(session, stmt)
+        (fid, name): Verdict(state, relation_of(aff, sec), bool(insufficient))
+        for fid, name, state, aff, sec, insufficient in core_rows(session, stmt)
     }
+
+
+def insufficient_flights(session: Session, *where: Any) -> set[str]:
+    """Ids of the flights matching ``where`` whose report says ``insufficient_data``."""
+    flag = FlightReport.report["insufficient_data"].as_boolean()
+    stmt = (
+        select(FlightReport.flight_id)
+        .join(Flight, Flight.id == FlightReport.flight_id)
+        .where(*where, flag.is_(True))
+    )
+    return {fid for (fid,) in core_rows(session, stmt)}
 
 
 def mark_sensor_points(
@@ -77,7 +91,7 @@ def mark_sensor_points(
     tolerances: Mapping[tuple[str, str], Mapping[str, float | None]],
     limits: Sequence[tuple[str, float]],
 ) -> None:
-    """Add ``level``, ``relation`` and ``drawn`` to every point of one sensor's series.
+    """Add ``level``, ``relation``, ``insufficient`` and ``drawn`` to every point of a sensor.
 
     Parameters
     ----------
@@ -104,7 +118,8 @@ def mark_sensor_points(
             level = level_of.get(p["flight"])
             p["level"] = level
             p["relation"] = relation
-            p["drawn"] = drawn_category(p.get("state"), level, relation)
+            p["insufficient"] = bool(v and v.insufficient)
+            p["drawn"] = drawn_category(p.get("state"), level, relation, p["insufficient"])
 
 
 def sensor_prognosis(

@@ -177,4 +177,10 @@ EN: dict[str, str | tuple[str, ...]] = {
     # plurals
     "n_flights": ("{n} flight", "{n} flights"),
     "n_queued": ("{n} queued", "{n} queued"),
+    "insufficient_data": "insufficient data",
+    "insufficient_title": "the flight gave some statistic too little data to judge its unit: "
+    "a serviceable state here means little",
+    "severity_high": "high",
+    "severity_medium": "medium",
+    "severity_info": "info",
 }

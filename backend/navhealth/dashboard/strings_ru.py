@@ -180,4 +180,10 @@ RU: dict[str, str | tuple[str, ...]] = {
     # plurals
     "n_flights": ("{n} полёт", "{n} полёта", "{n} полётов"),
     "n_queued": ("{n} в очереди", "{n} в очереди", "{n} в очереди"),
+    "insufficient_data": "недостаточно данных",
+    "insufficient_title": "данных полёта мало для статистики блока: состояние «исправен» "
+    "здесь мало что значит",
+    "severity_high": "высокая",
+    "severity_medium": "средняя",
+    "severity_info": "для сведения",
 }

@@ -25,11 +25,14 @@ STATE_SYMBOLS = {
     "degraded": "square",
     "failed": "x",
     "affected": "diamond-open",
+    "insufficient": "circle-open",
     None: "circle-open",
 }
 #: a point the decision explained by another sensor: neither green nor a state's colour
 AFFECTED_COLOUR = "#6a1b9a"
-CATEGORY_ORDER = ("serviceable", "degraded", "failed", "affected", None)
+INSUFFICIENT_COLOUR = "#78909c"
+CATEGORY_ORDER = ("serviceable", "degraded", "failed", "affected", "insufficient", None)
+CATEGORY_COLOURS = {"affected": AFFECTED_COLOUR, "insufficient": INSUFFICIENT_COLOUR}
 MARKER_COLOURS = {"replacement": "#37474f", "maintenance": "#00838f"}
 
 
@@ -74,7 +77,9 @@ def trend_figure(
     hi_all = min([x for x in (hi_lim, hi_b) if x is not None], default=None)
     values = [p.get("value") for p in points]
     keep = downsample(values, max_points=max_points, lo=lo_b, hi=hi_all)
-    flagged = [i for i, p in enumerate(points) if _category(p) not in ("serviceable", None)]
+    flagged = [
+        i for i, p in enumerate(points) if _category(p) not in ("serviceable", "insufficient", None)
+    ]
     if flagged and len(keep) < len(points):  # a flagged flight is never down-sampled away
         keep = sorted(set(keep).union(flagged))
     if len(keep) == len(points):  # nothing dropped (the indices are sorted and unique)
@@ -106,7 +111,7 @@ def trend_figure(
         if not group:
             continue
         label = names.get(state or "", state or "—")
-        colour = AFFECTED_COLOUR if state == "affected" else STATE_COLOURS.get(state or "")
+        colour = CATEGORY_COLOURS.get(state or "") or STATE_COLOURS.get(state or "")
         trace: dict[str, Any] = {
             "type": "scatter",
             "mode": "markers",

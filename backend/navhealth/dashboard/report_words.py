@@ -1,0 +1,146 @@
+"""Russian for the sentences a report carries in English (pure): advisories, the reasons an
+identification gave no estimate, the reasons for ``insufficient_data``.
+
+The report is the contract and stays English; the dashboard renders its sentences in the
+page's language. Each form the diagnosis writes is matched by a pattern whose numbers and
+names are carried over; a sentence of a form not known here is shown as the report wrote
+it (English, never dropped), and the dashboard's Russian test names it.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+
+__all__ = ["advisory_text", "identification_reason", "insufficient_reason"]
+
+_AXIS_RU = {"Accelerometer": "Акселерометр", "Gyro": "Гироскоп"}
+_ADVISORY = re.compile(
+    r"^(?P<word>Accelerometer|Gyro) (?P<axis>[XYZ])(?: of IMU (?P<serial>.+?))? "
+    r"(?P<state>failed|degraded)(?P<when> from (?:about )?t = [-\d.]+ s)?"
+    r"(?: \((?P<stat>.+?)\))?: (?P<action>.*)$"
+)
+_AIDING = re.compile(
+    r"^(?P<unit>GNSS receiver|Barometric altimeter)(?: (?P<serial>\S+))? "
+    r"(?P<state>out of tolerance|glitching or degraded)(?P<when> from (?:about )?t = [-\d.]+ s)?"
+    r"(?: \((?P<stat>.+?)\))?: (?P<action>.*)$"
+)
+_WHEN = re.compile(r"^ from (?P<about>about )?t = (?P<t>[-\d.]+) s$")
+_ACTIONS = {
+    "replace the IMU or send it for repair; re-run calibration after replacement.": (
+        "замените БИНС или отправьте её в ремонт; после замены повторите калибровку."
+    ),
+    "schedule a calibration check and watch its trend on the next flights.": (
+        "запланируйте проверку калибровки и следите за трендом в следующих полётах."
+    ),
+    "inspect the antenna, cabling and receiver; its fixes were down-weighted while out of "
+    "tolerance.": (
+        "осмотрите антенну, кабели и приёмник; пока канал был вне допуска, его решения "
+        "учитывались с пониженным весом."
+    ),
+    "check the antenna and RF environment; monitor on the next flights.": (
+        "проверьте антенну и радиообстановку; наблюдайте в следующих полётах."
+    ),
+}
+_AMBIGUOUS = " Isolation is ambiguous: verify with a bench test."
+_AMBIGUOUS_RU = " Локализация неоднозначна: проверьте на стенде."
+
+_REASONS: list[tuple[re.Pattern[str], str]] = [
+    (re.compile(r"^no usable \(observable, non-failed\) samples$"),
+     "нет пригодных отсчётов (наблюдаемых, до отказа)"),
+    (re.compile(r"^too few usable samples \(M = (\d+) < (\d+)\)$"),
+     r"слишком мало пригодных отсчётов (M = \1 < \2)"),
+    (re.compile(r"^record shorter than 2 correlation times "
+                r"\(T = (\S+) s < 2 x prior tau (\S+) s\)$"),
+     r"запись короче двух времён корреляции (T = \1 с < 2 × априорное τ \2 с)"),
+    (re.compile(r"^interval unbounded above \(long tau not excluded\)$"),
+     "интервал не ограничен сверху (большое τ не исключено)"),
+    (re.compile(r"^short record: T = (\S+) tau$"), r"короткая запись: T = \1 τ"),
+    (re.compile(r"^poorly observable \(mean P_kk\|E > 0\.25 sigma_prior\^2\)$"),
+     "плохо наблюдаемо (среднее P_kk|E > 0,25 σ²_апр)"),
+    (re.compile(r"^maximum at the grid's longest tau (\S+) s$"),
+     r"максимум на наибольшем τ сетки, \1 с"),
+    (re.compile(r"^no estimate$"), "нет оценки"),
+]  # fmt: skip
+_INSUFFICIENT: list[tuple[re.Pattern[str], str]] = [
+    (re.compile(r"^record of (\S+) s is shorter than the (\S+) s F_S window: no sensor "
+                r"statistic \((.*)\)$"),
+     r"запись длиной \1 с короче окна F_S (\2 с): статистик датчиков нет (\3)"),
+    (re.compile(r"^(\w+): no (\S+) s F_S window with enough testable epochs$"),
+     r"\1: нет окна F_S длиной \2 с с достаточной долей проверяемых эпох"),
+    (re.compile(r"^(\w+): (\d+) updates, fewer than the (\d+) \((\d+) windows of N = (\d+)\) "
+                r"its failed rule needs$"),
+     r"\1: обновлений \2, меньше \3 (\4 окна по N = \5), нужных правилу «неисправен»"),
+]  # fmt: skip
+
+
+def _by_patterns(text: str, table: list[tuple[re.Pattern[str], str]]) -> str | None:
+    for pattern, repl in table:
+        if pattern.match(text):
+            return pattern.sub(repl, text)
+    return None
+
+
+def identification_reason(text: str | None, lang: str) -> str | None:
+    """The reason an identification gave (``"; "``-joined parts) in ``lang``."""
+    if not text or lang != "ru":
+        return text
+    parts = []
+    for part in text.split("; "):
+        inner = part[len("not identified: ") :] if part.startswith("not identified: ") else None
+        if inner is not None:
+            got = identification_reason(inner, lang)
+            parts.append(f"не идентифицировано: {got}")
+            continue
+        parts.append(_by_patterns(part, _REASONS) or part)
+    return "; ".join(parts)
+
+
+def insufficient_reason(text: str, lang: str) -> str:
+    """One of the report's ``insufficient_data_reasons`` in ``lang``."""
+    if lang != "ru":
+        return text
+    return _by_patterns(text, _INSUFFICIENT) or text
+
+
+def _when_ru(when: str | None) -> str:
+    if not when:
+        return ""
+    m = _WHEN.match(when)
+    if m is None:
+        return when
+    return f" примерно с t = {m['t']} с" if m["about"] else f" с t = {m['t']} с"
+
+
+def advisory_text(text: str, lang: str, state: Callable[[str | None], str]) -> str:
+    """An advisory of the report in ``lang`` (its numbers, serials and statistic kept).
+
+    ``state`` names a state in ``lang`` (the sensor's verdict is named as on the badges).
+    """
+    if lang != "ru":
+        return text
+    amb = text.endswith(_AMBIGUOUS)
+    core = text[: -len(_AMBIGUOUS)] if amb else text
+    m = _ADVISORY.match(core)
+    if m is not None and m["action"] in _ACTIONS:
+        serial = f" БИНС {m['serial']}" if m["serial"] else ""
+        stat = f" ({m['stat']})" if m["stat"] else ""
+        return (
+            f"{_AXIS_RU[m['word']]} {m['axis']}{serial}: {state(m['state'])}"
+            f"{_when_ru(m['when'])}{stat}. {_capital(_ACTIONS[m['action']])}"
+            + (_AMBIGUOUS_RU if amb else "")
+        )
+    m = _AIDING.match(core)
+    if m is not None and m["action"] in _ACTIONS and not amb:
+        unit = "Приёмник GNSS" if m["unit"] == "GNSS receiver" else "Барометрический высотомер"
+        serial = f" {m['serial']}" if m["serial"] else ""
+        what = "вне допуска" if m["state"] == "out of tolerance" else "выбросы или ухудшение"
+        stat = f" ({m['stat']})" if m["stat"] else ""
+        return (
+            f"{unit}{serial}: {what}{_when_ru(m['when'])}{stat}. {_capital(_ACTIONS[m['action']])}"
+        )
+    return text
+
+
+def _capital(s: str) -> str:
+    return s[:1].upper() + s[1:]

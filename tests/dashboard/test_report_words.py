@@ -1,0 +1,64 @@
+"""The report's English sentences in Russian: advisories (numbers, serials, statistic kept),
+identification reasons and insufficient-data reasons; unknown forms stay as written."""
+
+from __future__ import annotations
+
+from navhealth.dashboard.i18n import state_name
+from navhealth.dashboard.report_words import (
+    advisory_text,
+    identification_reason,
+    insufficient_reason,
+)
+
+
+def _ru(s):
+    return state_name("ru", s)
+
+
+def test_advisories_in_russian():
+    en = (
+        "Accelerometer X of IMU IMU-SIM-0001 failed from about t = 198 s (F_S 518 > 13): "
+        "replace the IMU or send it for repair; re-run calibration after replacement."
+    )
+    assert advisory_text(en, "en", _ru) == en
+    assert advisory_text(en, "ru", _ru) == (
+        "Акселерометр X БИНС IMU-SIM-0001: неисправен примерно с t = 198 с (F_S 518 > 13). "
+        "Замените БИНС или отправьте её в ремонт; после замены повторите калибровку."
+    )
+    deg = (
+        "Gyro Z degraded from t = 40 s: schedule a calibration check and watch its trend on "
+        "the next flights. Isolation is ambiguous: verify with a bench test."
+    )
+    ru = advisory_text(deg, "ru", _ru)
+    assert ru.startswith("Гироскоп Z: работоспособен с t = 40 с.")
+    assert ru.endswith("Локализация неоднозначна: проверьте на стенде.")
+    gnss = (
+        "GNSS receiver GN-7 out of tolerance from about t = 12 s (F(N=30) 21 > 1.77): inspect "
+        "the antenna, cabling and receiver; its fixes were down-weighted while out of tolerance."
+    )
+    assert advisory_text(gnss, "ru", _ru).startswith(
+        "Приёмник GNSS GN-7: вне допуска примерно с t = 12 с (F(N=30) 21 > 1.77). Осмотрите"
+    )
+    odd = "Accelerometer X failed: recalibrate in the hangar."  # a form not known here
+    assert advisory_text(odd, "ru", _ru) == odd
+
+
+def test_reasons_in_russian():
+    assert identification_reason("too few usable samples (M = 13 < 20)", "ru") == (
+        "слишком мало пригодных отсчётов (M = 13 < 20)"
+    )
+    assert (
+        identification_reason(
+            "short record: T = 1.5 tau; interval unbounded above (long tau not excluded)", "ru"
+        )
+        == "короткая запись: T = 1.5 τ; интервал не ограничен сверху (большое τ не исключено)"
+    )
+    assert identification_reason(None, "ru") is None
+    assert (
+        insufficient_reason(
+            "gnss_vel_n: 31 updates, fewer than the 120 (4 windows of N = 30) "
+            "its failed rule needs",
+            "ru",
+        )
+        == "gnss_vel_n: обновлений 31, меньше 120 (4 окна по N = 30), нужных правилу «неисправен»"
+    )
