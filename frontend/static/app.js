@@ -48,6 +48,12 @@
   function text(el, s) { el.textContent = s; return el; }
   function mk(tag, cls) { var e = document.createElement(tag); if (cls) e.className = cls; return e; }
 
+  function words(zone) {
+    if (!zone._words) { try { zone._words = JSON.parse(zone.dataset.tWords || "{}"); } catch (e) { zone._words = {}; } }
+    return zone._words;
+  }
+  function word(zone, prefix, value) { var w = words(zone)[prefix + value]; return w || value; }
+
   function poll(zone, item, jobId, flightId) {
     var bar = item.querySelector("progress.job"), status = item.querySelector(".status");
     fetch("/jobs/" + encodeURIComponent(jobId) + "/status", { credentials: "same-origin" })
@@ -55,7 +61,7 @@
       .then(function (j) {
         bar.value = j.progress || 0;
         item.dataset.status = j.status;
-        text(status, j.status + (j.stage ? " · " + j.stage : "") + " · " + Math.round(100 * (j.progress || 0)) + " %");
+        text(status, word(zone, "status_", j.status) + (j.stage ? " · " + word(zone, "stage_", j.stage) : "") + " · " + Math.round(100 * (j.progress || 0)) + " %");
         if (j.status === "succeeded") {
           text(status, zone.dataset.tSucceeded + " ");
           var a = mk("a", "result"); a.href = "/flights/" + encodeURIComponent(flightId);
@@ -83,7 +89,7 @@
   function uploadOne(zone, file) {
     var list = document.getElementById("upload-list");
     var item = mk("li", "upload");
-    item.appendChild(text(mk("span", "name"), file.name + " (" + Math.round(file.size / 1024) + " KiB)"));
+    item.appendChild(text(mk("span", "name"), file.name + " (" + Math.round(file.size / 1024) + " " + zone.dataset.tKib + ")"));
     var up = mk("progress", "upload"); up.max = 1; up.value = 0; item.appendChild(up);
     var job = mk("progress", "job"); job.max = 1; job.value = 0; item.appendChild(job);
     var status = text(mk("span", "status"), "0 %"); item.appendChild(status);
@@ -110,7 +116,7 @@
         showProblems(item, body);
       }
     };
-    xhr.onerror = function () { item.classList.add("bad"); text(status, "network error"); };
+    xhr.onerror = function () { item.classList.add("bad"); text(status, zone.dataset.tNetwork); };
     xhr.send(fd);
   }
 

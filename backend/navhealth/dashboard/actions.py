@@ -3,6 +3,8 @@ optional unit replacement), and the retry of a failed job."""
 
 from __future__ import annotations
 
+import re
+from collections.abc import Callable
 from typing import Any
 
 from sqlalchemy.orm import Session
@@ -13,6 +15,21 @@ from navhealth.fleet import service as fleet
 from navhealth.fleet.models import Aircraft
 from navhealth.flights import service as flights_service
 from navhealth.flights.models import Advisory, AdvisoryAction, Flight, Job
+
+#: the words a maintenance action with a new serial adds to its note (stored, in English)
+REPLACED_NOTE = "IMU replaced, new serial {serial}"
+_REPLACED = re.compile(r"(?:^|; )IMU replaced, new serial (?P<serial>.+)$")
+
+
+def split_note(note: str | None, t: Callable[..., str]) -> tuple[str, str]:
+    """An action's note as (what the engineer typed, the dashboard's own words in the page's
+    language): the replacement sentence :func:`record_action` appends is translated."""
+    if not note:
+        return "", ""
+    m = _REPLACED.search(note)
+    if m is None:
+        return note, ""
+    return note[: m.start()], t("imu_replaced", serial=m["serial"])
 
 
 def retry_job(
@@ -61,7 +78,7 @@ def record_action(
             source="engineer",
             user_id=user_id,
         )
-        text = f"{text + '; ' if text else ''}IMU replaced, new serial {new_serial.strip()}"
+        text = f"{text + '; ' if text else ''}{REPLACED_NOTE.format(serial=new_serial.strip())}"
     act = AdvisoryAction(advisory_id=adv.id, user_id=user_id, kind=kind, note=text)
     session.add(act)
     session.flush()

@@ -13,7 +13,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .aircraft_queries import prognosis_text
-from .i18n import state_name, translator
+from .i18n import state_name, translator, word
 from .point_states import Relation
 from .trend_figures import trend_figure
 
@@ -63,17 +63,22 @@ def aircraft_figures(view: dict[str, Any], lang: str) -> None:
     names["affected"] = t("affected_legend")
     names["insufficient"] = t("insufficient_data")
     xtitle = t("ax_flight_hours")
-    for s in view["sensors"]:
-        figs = {}
-        marks = [
+
+    def marker_labels(markers: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        return [
             {
                 **m,
-                "label": f"{t('replacement')}: {m['label']}"
+                "label": f"{t('replacement')}: {word(lang, 'kind_', m.get('unit'))} "
+                f"{m.get('serial', '')}"
                 if m["kind"] == "replacement"
                 else t("maintenance"),
             }
-            for m in s["markers"]
+            for m in markers
         ]
+
+    for s in view["sensors"]:
+        figs = {}
+        marks = marker_labels(s["markers"])
         for metric, pts in s["series"].items():
             title, ytitle = METRIC_TITLES[metric]
             limits: list[tuple[str, float]] = []
@@ -118,7 +123,7 @@ def aircraft_figures(view: dict[str, Any], lang: str) -> None:
                 ytitle=t(ytitle),
                 xtitle=xtitle,
                 limits=limits,
-                markers=c["markers"],
+                markers=marker_labels(c["markers"]),
                 state_names=names,
             )
         c["figures"] = figs

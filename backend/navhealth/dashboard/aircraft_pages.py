@@ -13,11 +13,11 @@ from navhealth.accounts import deps
 from navhealth.errors import NavHealthError, NotFound
 from navhealth.fleet import service as fleet
 
-from .actions import record_action
+from .actions import record_action, split_note
 from .aircraft_figures import aircraft_figures
 from .aircraft_queries import aircraft_view
 from .fleet_queries import fleet_rows
-from .i18n import state_name
+from .i18n import state_name, translator
 from .report_words import advisory_text
 from .web import check_form, current_page, error_page, render, secure, to_login
 
@@ -47,11 +47,14 @@ def aircraft_page(tail: str, request: Request, session: deps.DbSession) -> Respo
     try:
         ac = fleet.get_aircraft(session, org_id=page.user.org_id, tail=tail)
     except NotFound:
-        return error_page(request, page, 404, f"no aircraft {tail!r}")
+        return error_page(request, page, 404, translator(page.lang)("no_aircraft", tail=tail))
     view = aircraft_view(session, aircraft=ac)
     aircraft_figures(view, page.lang)
+    t = translator(page.lang)
     for a in view["advisories"]:
         a["text"] = advisory_text(a["text"], page.lang, lambda s: state_name(page.lang, s))
+        for act in a["actions"]:
+            act["note_user"], act["note_ours"] = split_note(act["note"], t)
     return render(request, "aircraft.html", page, ac=ac, view=view)
 
 
@@ -66,7 +69,7 @@ def trend_csv(
     try:
         ac = fleet.get_aircraft(session, org_id=page.user.org_id, tail=tail)
     except NotFound:
-        return error_page(request, page, 404, f"no aircraft {tail!r}")
+        return error_page(request, page, 404, translator(page.lang)("no_aircraft", tail=tail))
     from navhealth.fleet.repository import trend
 
     data = trend(session, aircraft=ac, subject=subject, metric=metric)

@@ -159,7 +159,13 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
     for e in events:
         h = round(hours_at(flights, e["at"]), 4)
         if e["kind"] == "replacement":
-            m = {"hours": h, "kind": "replacement", "label": f"{e['unit']} {e['serial']}"}
+            m = {
+                "hours": h,
+                "kind": "replacement",
+                "unit": e["unit"],
+                "serial": e["serial"],
+                "label": f"{e['unit']} {e['serial']}",
+            }
             (markers_imu if e["unit"] == "imu" else markers_gnss).append(m)
         else:
             m = {"hours": h, "kind": "maintenance", "label": "maintenance"}

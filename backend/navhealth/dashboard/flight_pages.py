@@ -15,6 +15,7 @@ from navhealth.sensor_model import SENSORS
 
 from .aircraft_figures import relation_text
 from .evidence import evidence_lines, tolerance_rows
+from .figure_words import translate_figure
 from .figures import flight_figures, series_from_stored
 from .flight_queries import flight_view
 from .i18n import state_name, translator
@@ -41,7 +42,7 @@ def flight_page(flight_id: str, request: Request, session: deps.DbSession) -> Re
         return to_login(request)
     flight = _flight_or_404(request, session, page, flight_id)
     if flight is None:
-        return error_page(request, page, 404, f"no flight {flight_id!r}")
+        return error_page(request, page, 404, translator(page.lang)("no_flight", flight=flight_id))
     view = flight_view(session, flight=flight)
     t = translator(page.lang)
 
@@ -65,6 +66,8 @@ def flight_page(flight_id: str, request: Request, session: deps.DbSession) -> Re
     figures: dict[str, Any] = {}
     if view["report"] and view["columns"]:
         figures = flight_figures(series_from_stored(view["columns"], view["report"]))
+        for fig in figures.values():
+            translate_figure(fig, page.lang, lambda s: state_name(page.lang, s))
     groups = {
         "sensors": [
             (s, [figures.get(f"estimate_{s}"), figures.get(f"statistics_{s}")])
@@ -86,10 +89,10 @@ def flight_report(flight_id: str, request: Request, session: deps.DbSession) -> 
         return to_login(request)
     flight = _flight_or_404(request, session, page, flight_id)
     if flight is None:
-        return error_page(request, page, 404, f"no flight {flight_id!r}")
+        return error_page(request, page, 404, translator(page.lang)("no_flight", flight=flight_id))
     report = flight_view(session, flight=flight)["report"]
     if report is None:
-        return error_page(request, page, 404, "no report yet")
+        return error_page(request, page, 404, translator(page.lang)("no_report"))
     name = f"{flight.tail}_{flight.flight_id}_report.json"
     return secure(
         Response(
@@ -107,10 +110,10 @@ def flight_log(flight_id: str, request: Request, session: deps.DbSession) -> Res
         return to_login(request)
     flight = _flight_or_404(request, session, page, flight_id)
     if flight is None:
-        return error_page(request, page, 404, f"no flight {flight_id!r}")
+        return error_page(request, page, 404, translator(page.lang)("no_flight", flight=flight_id))
     path = request.app.state.store.path_for(flight.sha256)
     if not path.is_file():
-        return error_page(request, page, 404, "raw log missing from the store")
+        return error_page(request, page, 404, translator(page.lang)("no_raw_log"))
     ext = ".zip" if flight.format in ("navhealth-v1", "unknown") else ""
     return secure(
         FileResponse(

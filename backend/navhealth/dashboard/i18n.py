@@ -33,6 +33,7 @@ __all__ = [
     "plural_form",
     "state_name",
     "translator",
+    "word",
 ]
 
 
@@ -63,6 +64,16 @@ def state_name(lang: str, state: str | None) -> str:
     if state is None:
         return "—"
     return STATES[normalize_lang(lang)].get(state, state)
+
+
+def word(lang: str, prefix: str, value: str | None) -> str:
+    """The word for a stored value (a status, a stage, a role): the string ``prefix + value``
+    in ``lang``, else in English, else the value itself (a value this version does not know)."""
+    if value is None:
+        return "—"
+    key = f"{prefix}{value}"
+    text = STRINGS[normalize_lang(lang)].get(key) or EN.get(key)
+    return text if isinstance(text, str) else str(value)
 
 
 def translator(lang: str) -> Callable[..., str]:

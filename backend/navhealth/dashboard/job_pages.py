@@ -9,13 +9,18 @@ from starlette.concurrency import run_in_threadpool
 from navhealth.accounts import deps
 from navhealth.errors import NavHealthError, NotFound
 from navhealth.flights import service as flights_service
+from navhealth.flights.models import JOB_STATES
 
 from .actions import retry_job
 from .flight_queries import jobs_rows
+from .i18n import word
 from .upload_history import record_rejection, upload_history
 from .web import check_form, current_page, error_page, render, secure, to_login
 
 router = APIRouter(include_in_schema=False)
+
+#: the stages a job reports (the worker's, then the cycle's progress stages)
+STAGES = ("starting", "forward", "smoothing", "diagnosis", "identification", "done")
 
 
 # --- upload ------------------------------------------------------------------------------------
@@ -29,7 +34,12 @@ def upload_page(request: Request, session: deps.DbSession) -> Response:
     history = upload_history(
         session, org_id=page.user.org_id, data_dir=request.app.state.settings.data_dir
     )
-    return render(request, "upload.html", page, history=history)
+    words = {
+        f"{p}{v}": word(page.lang, p, v)
+        for p, values in (("status_", JOB_STATES), ("stage_", STAGES))
+        for v in values
+    }
+    return render(request, "upload.html", page, history=history, upload_words=words)
 
 
 @router.post("/upload/file")

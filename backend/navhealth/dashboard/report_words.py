@@ -61,6 +61,14 @@ _REASONS: list[tuple[re.Pattern[str], str]] = [
     (re.compile(r"^maximum at the grid's longest tau (\S+) s$"),
      r"максимум на наибольшем τ сетки, \1 с"),
     (re.compile(r"^no estimate$"), "нет оценки"),
+    (re.compile(r"^too few lags with valid products$"),
+     "мало сдвигов с достаточным числом произведений"),
+    (re.compile(r"^record is identically zero$"), "запись тождественно равна нулю"),
+    (re.compile(r"^constant record \(no variation to identify\)$"),
+     "постоянная запись (нечего идентифицировать)"),
+    (re.compile(r"^estimate at the bound \(tau >= 10 x record\)$"),
+     "оценка на границе (τ ≥ 10 × длительность записи)"),
+    (re.compile(r"^estimate at the bound \(tau <= dt\)$"), "оценка на границе (τ ≤ dt)"),
 ]  # fmt: skip
 _INSUFFICIENT: list[tuple[re.Pattern[str], str]] = [
     (re.compile(r"^record of (\S+) s is shorter than the (\S+) s F_S window: no sensor "

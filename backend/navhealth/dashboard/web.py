@@ -30,7 +30,7 @@ from navhealth.accounts import service as accounts
 from navhealth.accounts.models import Org, User
 from navhealth.accounts.service import Principal
 
-from .i18n import LANGS, normalize_lang, state_name, translator
+from .i18n import LANGS, normalize_lang, state_name, translator, word
 
 ROOT = Path(__file__).resolve().parents[3] / "frontend"
 TEMPLATES = ROOT / "templates"
@@ -145,6 +145,7 @@ def render(
             langs=LANGS,
             t=t,
             state=lambda s: state_name(lang, s),
+            word=lambda prefix, value: word(lang, prefix, value),
             path=request.url.path,
             **ctx,
         )
