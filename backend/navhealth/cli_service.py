@@ -142,12 +142,27 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def add_commands(sub: Any) -> None:
     """Add the service commands to ``navhealth``'s subparsers."""
-    s = sub.add_parser("serve", help="run the web service (API, later the dashboard)")
-    s.add_argument("--host", default="127.0.0.1")
-    s.add_argument("--port", type=int, default=8000)
+    s = sub.add_parser(
+        "serve",
+        help="run the web service: REST API, dashboard and API docs",
+        description="Serve the REST API (/api/v1, Authorization: Bearer <api key>), the "
+        "dashboard (/, sign in with a user) and the API docs (/docs, /redoc; no CDN) with "
+        "uvicorn. The database must be migrated (navhealth migrate). Analyses run in a "
+        "process pool of this server (NAVHEALTH_QUEUE=local, the default) or in Celery "
+        "workers (NAVHEALTH_QUEUE=celery: start them with navhealth worker). Settings come "
+        "from NAVHEALTH_* variables (docs/operations.md).",
+    )
+    s.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    s.add_argument("--port", type=int, default=8000, help="port (default 8000)")
     s.set_defaults(func=cmd_serve)
 
-    w = sub.add_parser("worker", help="run a Celery worker for analysis jobs (NAVHEALTH_QUEUE)")
+    w = sub.add_parser(
+        "worker",
+        help="run a Celery worker for analysis jobs (with NAVHEALTH_QUEUE=celery)",
+        description="Consume analysis jobs from the Celery queue NAVHEALTH_CELERY_QUEUE on "
+        "NAVHEALTH_BROKER_URL (Redis). Run it where the server has NAVHEALTH_QUEUE=celery, "
+        "with the same NAVHEALTH_DATABASE_URL and NAVHEALTH_DATA_DIR (shared raw logs).",
+    )
     w.add_argument("--concurrency", type=int, default=None, help="processes (default: CPUs)")
     w.set_defaults(func=cmd_worker)
 
@@ -155,7 +170,14 @@ def add_commands(sub: Any) -> None:
     m.add_argument("--revision", default="head", help=argparse.SUPPRESS)
     m.set_defaults(func=cmd_migrate)
 
-    d = sub.add_parser("demo", help="seed a demo organisation, user, API key and flights")
+    d = sub.add_parser(
+        "demo",
+        help="seed a demo organisation, user, API key and flights",
+        description="Create what is missing of the demo (idempotent): organisation demo, "
+        "admin user demo / navhealth-demo, an upload+read API key kept in "
+        "<data dir>/demo-credentials.txt (mode 600; printed each run), and up to 6 short "
+        "demo flights. make run seeds the larger dashboard demo fleet instead.",
+    )
     d.add_argument("--flights", type=int, default=3, help="short demo flights to upload (0-6)")
     d.add_argument("--no-analyze", action="store_true", help="upload only, do not analyse")
     d.set_defaults(func=cmd_demo)
