@@ -76,3 +76,18 @@ def test_openapi_declares_the_bearer_scheme(docs_client):
     assert client.get("/api/v1/aircraft").status_code == 401
     assert client.get("/api/v1/aircraft", headers=auth(key)).status_code == 200
     assert ("/api/v1/aircraft", "get") in secured
+
+
+def test_serve_help_says_what_it_serves(capsys):
+    from navhealth.cli import build_parser
+
+    parser = build_parser()
+    with pytest.raises(SystemExit):
+        parser.parse_args(["serve", "--help"])
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps to the terminal's width
+    assert "later" not in text
+    assert "dashboard" in text and "/docs" in text and "Bearer" in text
+    assert "NAVHEALTH_QUEUE=celery" in text and "navhealth worker" in text
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--help"])
+    assert "later the dashboard" not in " ".join(capsys.readouterr().out.split())
