@@ -15,9 +15,11 @@ from navhealth.sensor_model import SENSORS
 
 from .aircraft_figures import relation_text
 from .evidence import evidence_lines, tolerance_rows
+from .figure_words import translate_figure
 from .figures import flight_figures, series_from_stored
 from .flight_queries import flight_view
 from .i18n import state_name, translator
+from .report_words import advisory_text, identification_reason, insufficient_reason
 from .web import Page, current_page, error_page, render, secure, to_login
 
 router = APIRouter(include_in_schema=False)
@@ -40,20 +42,32 @@ def flight_page(flight_id: str, request: Request, session: deps.DbSession) -> Re
         return to_login(request)
     flight = _flight_or_404(request, session, page, flight_id)
     if flight is None:
-        return error_page(request, page, 404, f"no flight {flight_id!r}")
+        return error_page(request, page, 404, translator(page.lang)("no_flight", flight=flight_id))
     view = flight_view(session, flight=flight)
     t = translator(page.lang)
 
     def state(s: str | None) -> str:
         return state_name(page.lang, s)
 
+    lang = page.lang
+    report = view["report"] or {}
+    view["insufficient_reasons"] = [
+        insufficient_reason(r, lang) for r in report.get("insufficient_data_reasons") or []
+    ]
+    view["advisories"] = [
+        {**a, "text": advisory_text(str(a.get("text", "")), lang, state)}
+        for a in report.get("advisories") or []
+    ]
     for d in view["decisions"]:
+        d["identified_reason"] = identification_reason(d["identified_reason"], lang)
         d["evidence_lines"] = evidence_lines(d["evidence"], t, state)
         d["tolerance_rows"] = tolerance_rows(d["tolerances"], state)
         d["relation_text"] = relation_text(d["relation"], t)
     figures: dict[str, Any] = {}
     if view["report"] and view["columns"]:
         figures = flight_figures(series_from_stored(view["columns"], view["report"]))
+        for fig in figures.values():
+            translate_figure(fig, page.lang, lambda s: state_name(page.lang, s))
     groups = {
         "sensors": [
             (s, [figures.get(f"estimate_{s}"), figures.get(f"statistics_{s}")])
@@ -75,10 +89,10 @@ def flight_report(flight_id: str, request: Request, session: deps.DbSession) -> 
         return to_login(request)
     flight = _flight_or_404(request, session, page, flight_id)
     if flight is None:
-        return error_page(request, page, 404, f"no flight {flight_id!r}")
+        return error_page(request, page, 404, translator(page.lang)("no_flight", flight=flight_id))
     report = flight_view(session, flight=flight)["report"]
     if report is None:
-        return error_page(request, page, 404, "no report yet")
+        return error_page(request, page, 404, translator(page.lang)("no_report"))
     name = f"{flight.tail}_{flight.flight_id}_report.json"
     return secure(
         Response(
@@ -96,10 +110,10 @@ def flight_log(flight_id: str, request: Request, session: deps.DbSession) -> Res
         return to_login(request)
     flight = _flight_or_404(request, session, page, flight_id)
     if flight is None:
-        return error_page(request, page, 404, f"no flight {flight_id!r}")
+        return error_page(request, page, 404, translator(page.lang)("no_flight", flight=flight_id))
     path = request.app.state.store.path_for(flight.sha256)
     if not path.is_file():
-        return error_page(request, page, 404, "raw log missing from the store")
+        return error_page(request, page, 404, translator(page.lang)("no_raw_log"))
     ext = ".zip" if flight.format in ("navhealth-v1", "unknown") else ""
     return secure(
         FileResponse(
