@@ -29,6 +29,8 @@ from fastapi.openapi.docs import (
 from fastapi.responses import FileResponse, HTMLResponse, Response
 from fastapi.routing import APIRoute
 
+from navhealth.errors import error_body_ref, error_description
+
 STATIC_URL = "/static/api-docs"
 DOCS_URL = "/docs"
 REDOC_URL = "/redoc"
@@ -38,8 +40,8 @@ ASSETS = {
     "redoc.standalone.js": "text/javascript",
     "favicon.png": "image/png",
 }
-BEARER = "bearer"
-SESSION = "session"
+BEARER = "bearerAuth"
+SESSION = "sessionCookie"
 
 __all__ = ["assets_dir", "install_docs", "install_security_scheme"]
 
@@ -128,11 +130,15 @@ def _api_routes(app: FastAPI) -> Iterator[APIRoute]:
             yield route
 
 
-def install_security_scheme(app: FastAPI, *, session_cookie: str) -> None:
+def install_security_scheme(
+    app: FastAPI, *, session_cookie: str, also_secured: frozenset[tuple[str, str]] = frozenset()
+) -> None:
     """Declare the bearer scheme (and the session cookie) in ``app``'s OpenAPI document.
 
-    Operations whose route depends on ``get_principal`` get ``security: [{bearer: []},
-    {session: []}]`` (either one authenticates); the others (health, metrics) get none.
+    Operations whose route depends on ``get_principal`` get ``security: [{bearerAuth: []},
+    {sessionCookie: []}]`` (either one authenticates), and so do the ``(path, method)`` pairs
+    of ``also_secured`` (routes that check the caller in their body, such as ``/metrics``);
+    the others (health, sign-in) get none.
     """
     authenticating = _authenticating_dependencies()
     base = app.openapi  # FastAPI's own (or one installed before): wrapped, not replaced
@@ -162,13 +168,22 @@ def install_security_scheme(app: FastAPI, *, session_cookie: str) -> None:
         for route in _api_routes(app):
             if not route.include_in_schema:
                 continue
-            if authenticating.isdisjoint(_calls(route.dependant)):
-                continue
             ops = schema.get("paths", {}).get(route.path_format, {})
             for method in route.methods or ():
                 op = ops.get(method.lower())
-                if op is not None:
-                    op.setdefault("security", [{BEARER: []}, {SESSION: []}])
+                explicit = (route.path_format, method.lower()) in also_secured
+                if op is None or (
+                    not explicit and authenticating.isdisjoint(_calls(route.dependant))
+                ):
+                    continue
+                op.setdefault("security", [{BEARER: []}, {SESSION: []}])
+                # a secured operation answers 401 without credentials, 403 without permission
+                responses = op.setdefault("responses", {})
+                for code in (401, 403):
+                    responses.setdefault(
+                        str(code),
+                        {"description": error_description(code), "content": error_body_ref()},
+                    )
         return schema
 
     app.openapi = openapi  # type: ignore[method-assign]

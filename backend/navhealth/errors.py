@@ -102,6 +102,16 @@ _DESCRIPTIONS = {
 }
 
 
+def error_body_ref() -> dict[str, Any]:
+    """The ``content`` of an error response in the OpenAPI document (the ErrorOut body)."""
+    return {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorOut"}}}
+
+
+def error_description(code: int) -> str:
+    """What an error status means here, for the OpenAPI document."""
+    return _DESCRIPTIONS.get(code, "error")
+
+
 def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
     """OpenAPI ``responses`` entries for ``codes``, each with the :class:`ErrorOut` body."""
     return {c: {"model": ErrorOut, "description": _DESCRIPTIONS.get(c, "error")} for c in codes}
@@ -109,8 +119,8 @@ def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
 
 def document_errors(app: FastAPI, session_cookie: str) -> None:
     """Make ``app.openapi()`` describe what is served: the error body of every 4xx/5xx, 401/403
-    on every authenticated route, 404 on routes with path parameters, 503 everywhere, and
-    the two security schemes (Bearer API key, session cookie)."""
+    on every authenticated route, 404 on routes with path parameters, 503 everywhere. The
+    security schemes are declared by :func:`navhealth.api_docs.install_security_scheme`."""
     from fastapi.openapi.utils import get_openapi
 
     def openapi() -> dict[str, Any]:
@@ -126,17 +136,13 @@ def document_errors(app: FastAPI, session_cookie: str) -> None:
         )
         for name in ("HTTPValidationError", "ValidationError"):
             schemas.pop(name, None)
-        comps["securitySchemes"] = {
-            "bearerAuth": {"type": "http", "scheme": "bearer", "description": "API key"},
-            "sessionCookie": {"type": "apiKey", "in": "cookie", "name": session_cookie},
-        }
-        body = {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorOut"}}}
+        body = error_body_ref()
         for path, item in spec.get("paths", {}).items():
             for method, op in item.items():
                 if not isinstance(op, dict) or "responses" not in op:
                     continue
-                public = path == "/healthz" or (path == "/api/v1/session" and method == "post")
-                codes = {503} | (set() if public else {401, 403})
+                # 401/403 go with the security requirement (api_docs.install_security_scheme)
+                codes = {503}
                 if path == "/api/v1/session" and method == "post":
                     codes |= {401, 429}
                 if "{" in path:
@@ -149,7 +155,6 @@ def document_errors(app: FastAPI, session_cookie: str) -> None:
                         resp["content"] = body
                         if not resp.get("description"):
                             resp["description"] = _DESCRIPTIONS.get(int(code), "error")
-                op["security"] = [] if public else [{"bearerAuth": []}, {"sessionCookie": []}]
         app.openapi_schema = spec
         return spec
 

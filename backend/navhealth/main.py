@@ -143,7 +143,10 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
     from navhealth.api_docs import install_docs, install_security_scheme
 
     install_docs(app)
-    install_security_scheme(app, session_cookie=settings.session_cookie)
+    # /metrics checks its caller in the body (an admin key, or an address it is open to)
+    install_security_scheme(
+        app, session_cookie=settings.session_cookie, also_secured=frozenset({("/metrics", "get")})
+    )
 
     @app.get("/healthz", tags=["operations"])
     def healthz(request: Request) -> JSONResponse:

@@ -59,17 +59,17 @@ def test_openapi_declares_the_bearer_scheme(docs_client):
     client, url = docs_client
     spec = client.get("/openapi.json").json()
     schemes = spec["components"]["securitySchemes"]
-    assert schemes["bearer"] == {**schemes["bearer"], "type": "http", "scheme": "bearer"}
-    assert schemes["session"]["in"] == "cookie"
+    assert schemes["bearerAuth"] == {**schemes["bearerAuth"], "type": "http", "scheme": "bearer"}
+    assert schemes["sessionCookie"]["in"] == "cookie"
     secured = {
         (path, method)
         for path, ops in spec["paths"].items()
         for method, op in ops.items()
-        if {"bearer": []} in op.get("security", [])
+        if {"bearerAuth": []} in op.get("security", [])
     }
     assert ("post", "/api/v1/flights") in {(m, p) for p, m in secured}
     assert ("/api/v1/aircraft/{tail}/trends", "get") in secured
-    assert ("/healthz", "get") not in secured and ("/metrics", "get") not in secured
+    assert ("/healthz", "get") not in secured and ("/metrics", "get") in secured
     # what the document says is what the server does: a secured path answers 401 without a
     # key, 200 with one
     _, key = make_org(url)

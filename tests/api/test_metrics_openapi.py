@@ -55,20 +55,21 @@ def test_openapi_documents_the_served_errors(client):
     spec = client.get("/openapi.json").json()
     text = str(spec)
     assert "HTTPValidationError" not in text
-    assert spec["components"]["securitySchemes"]["bearerAuth"] == {
-        "type": "http",
-        "scheme": "bearer",
-        "description": "API key",
-    }
+    bearer = spec["components"]["securitySchemes"]["bearerAuth"]
+    assert (bearer["type"], bearer["scheme"]) == ("http", "bearer")
     ref = {"$ref": "#/components/schemas/ErrorOut"}
     for path, item in spec["paths"].items():
         if not path.startswith("/api/v1/") and path != "/metrics":
             continue
         for method, op in item.items():
             codes = set(op["responses"])
-            if (path, method) != ("/api/v1/session", "post"):
-                assert {"401", "403", "503"} <= codes, (path, method)
+            assert "503" in codes, (path, method)
+            if path != "/api/v1/session":  # sign-in and sign-out answer without credentials
+                assert {"401", "403"} <= codes, (path, method)
                 assert op["security"] == [{"bearerAuth": []}, {"sessionCookie": []}]
+            else:
+                assert "security" not in op, (path, method)
+                assert ("401" in codes) == (method == "post"), (path, method)  # wrong password
             if "{" in path:
                 assert "404" in codes, (path, method)
             for code, resp in op["responses"].items():
