@@ -40,6 +40,10 @@ class Settings(BaseSettings):
     job_stale_s: float = Field(default=120.0, gt=0)
     #: how often the sweeper looks for lost jobs [s]; 0 disables the periodic sweep
     sweep_interval_s: float = 30.0
+    #: temp uploads and unreferenced raw logs untouched this long are crash leftovers [s]
+    orphan_grace_s: float = Field(default=3600.0, gt=0)
+    #: how often the sweeper removes them [s] (also once at start); 0 disables
+    orphan_sweep_interval_s: float = 3600.0
     #: signing key for session cookies and CSRF tokens (set it in production)
     secret_key: str = "dev-insecure-change-me"
     session_cookie: str = "navhealth_session"

@@ -11,7 +11,8 @@ from __future__ import annotations
 import hashlib
 import os
 import secrets
-from collections.abc import AsyncIterator
+import time
+from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -96,6 +97,8 @@ class RawStore:
         dest = self.path_for(upload.sha256)
         if dest.exists():
             upload.discard()
+            # fresh mtime: the orphan sweep's grace period protects a file being re-used
+            os.utime(dest)
             return StoredFile(upload.sha256, upload.size, dest, created=False)
         dest.parent.mkdir(parents=True, exist_ok=True)
         os.replace(upload.path, dest)
@@ -104,6 +107,46 @@ class RawStore:
 
     def remove(self, sha256: str) -> None:
         self.path_for(sha256).unlink(missing_ok=True)
+
+    def sweep_orphans(
+        self, referenced: Callable[[], set[str]], *, older_than_s: float, now: float | None = None
+    ) -> tuple[int, int]:
+        """Remove what crashes left behind; returns (temp files, raw files) removed.
+
+        Temp files (``tmp/*.part``) and raw files that no flight references, both untouched
+        for ``older_than_s``. An upload in progress writes its temp file continuously, and
+        :meth:`commit` refreshes a re-used raw file's mtime, so the grace period protects
+        every upload whose transaction is still open. ``referenced()`` (every sha256 a
+        flight row names) is called after the candidates are listed.
+        """
+        cutoff = (time.time() if now is None else now) - older_than_s
+
+        def old(p: Path) -> bool:
+            try:
+                return p.stat().st_mtime < cutoff
+            except FileNotFoundError:
+                return False
+
+        temps = (
+            [p for p in self.tmp.glob("*") if p.is_file() and old(p)] if self.tmp.exists() else []
+        )
+        raws = (
+            [p for p in self.raw.glob("*/*/*") if p.is_file() and old(p)]
+            if self.raw.exists()
+            else []
+        )
+        n_tmp = 0
+        for p in temps:
+            p.unlink(missing_ok=True)
+            n_tmp += 1
+        n_raw = 0
+        if raws:
+            keep = referenced()
+            for p in raws:
+                if p.name not in keep:
+                    p.unlink(missing_ok=True)
+                    n_raw += 1
+        return n_tmp, n_raw
 
     def files(self) -> list[Path]:
         """Every file under the store, stored or temporary (tests use it)."""

@@ -11,6 +11,7 @@ import logging
 import multiprocessing
 import os
 import threading
+import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from functools import lru_cache
@@ -242,11 +243,38 @@ class Sweeper(threading.Thread):
             skip=self.runner.pending,
         )
 
+    def sweep_orphans(self) -> tuple[int, int]:
+        """Remove temp uploads and unreferenced raw logs that crashes left (issue 16 M3)."""
+        from sqlalchemy import select
+
+        from navhealth.flights.models import Flight
+        from navhealth.storage import RawStore
+
+        def referenced() -> set[str]:
+            with self.sessions() as s:
+                return set(s.scalars(select(Flight.sha256).distinct()))
+
+        n_tmp, n_raw = RawStore(self.settings.data_dir).sweep_orphans(
+            referenced, older_than_s=self.settings.orphan_grace_s
+        )
+        if n_tmp or n_raw:
+            log.info("removed %d stale temp upload(s) and %d unreferenced raw log(s)", n_tmp, n_raw)
+        return n_tmp, n_raw
+
+    def _orphans_safely(self) -> None:
+        try:
+            self.sweep_orphans()
+        except Exception:
+            log.exception("orphan sweep failed")
+
     def run(self) -> None:
         try:
             self.sweep(startup=True)
         except Exception:
             log.exception("startup sweep failed")
+        if self.settings.orphan_sweep_interval_s > 0:
+            self._orphans_safely()
+        last_orphans = time.monotonic()
         interval = self.settings.sweep_interval_s
         if interval <= 0:
             return
@@ -255,6 +283,10 @@ class Sweeper(threading.Thread):
                 self.sweep()
             except Exception:
                 log.exception("sweep failed")
+            every = self.settings.orphan_sweep_interval_s
+            if every > 0 and time.monotonic() - last_orphans >= every:
+                self._orphans_safely()
+                last_orphans = time.monotonic()
 
     def stop(self) -> None:
         self.stopped.set()
