@@ -109,3 +109,18 @@ def test_one_address_guessing_many_users_is_locked(fresh_client, strict_throttle
         assert _login(fresh_client, f"nobody-{i}", "x").status_code == 401
     r = _login(fresh_client, "nobody-else", "x")
     assert r.status_code == 429 and "Retry-After" in r.headers
+
+
+def test_parallel_burst_cannot_pass_the_check_together(
+    fresh_client, user, strict_throttle, monkeypatch
+):
+    """Attempts in progress count: 12 parallel wrong sign-ins, limit 3 -> at most 3 hashes."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    calls = []
+    real = security.verify_password
+    monkeypatch.setattr(security, "verify_password", lambda h, p: calls.append(1) or real(h, p))
+    with ThreadPoolExecutor(12) as pool:
+        codes = list(pool.map(lambda _: _login(fresh_client, user, "wrong").status_code, range(12)))
+    assert sorted(set(codes)) == [401, 429] and codes.count(401) <= 3
+    assert len(calls) == codes.count(401)

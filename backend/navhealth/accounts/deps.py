@@ -7,10 +7,13 @@ session's CSRF token (header ``X-CSRF-Token`` or form field ``csrf_token``).
 
 from __future__ import annotations
 
+import asyncio
 import hashlib
 import math
+import os
 import secrets
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from datetime import timedelta
 from typing import Annotated, Any
 
@@ -18,6 +21,7 @@ from fastapi import Depends, Request, Response
 from itsdangerous import BadSignature, URLSafeTimedSerializer
 from sqlalchemy import delete, select, update
 from sqlalchemy.orm import Session
+from starlette.concurrency import run_in_threadpool
 
 from navhealth.config import Settings
 from navhealth.db import utcnow
@@ -125,29 +129,57 @@ def session_user(request: Request, db: Session) -> User | None:
     return user if user is not None and user.active else None
 
 
-def login_user(request: Request, db: Session, *, username: str, password: str) -> User:
+#: argon2 checks run here, not in the request thread pool: a sign-in flood then cannot take
+#: every worker thread from the other requests (``/healthz``, pages, uploads)
+_HASH_POOL: ThreadPoolExecutor | None = None
+
+
+def _hash_pool() -> ThreadPoolExecutor:
+    global _HASH_POOL
+    if _HASH_POOL is None:
+        _HASH_POOL = ThreadPoolExecutor(
+            max_workers=max(1, min(4, os.cpu_count() or 1)), thread_name_prefix="argon2"
+        )
+    return _HASH_POOL
+
+
+async def login_user(request: Request, db: Session, *, username: str, password: str) -> User:
     """Check a sign-in with back-off per user name and per client address.
 
-    Raises 429 (``Retry-After``) while either is locked, without checking the password; 401
-    for a wrong name or password. The argon2 check runs after ``db``'s transaction has ended,
-    so it never holds a database lock (SQLite: the write lock) for its ~0.5 s.
+    Raises 429 (``Retry-After``) while either is locked, or while as many attempts as the
+    limit allows are already being checked, without checking the password; 401 for a wrong
+    name or password. The user is read in a transaction that ends before the argon2 check,
+    which runs in its own small thread pool and never holds a database lock.
     """
     throttle = request.app.state.login_throttle
     user_key = f"user:{username.casefold()}"
     addr_key = f"addr:{request.client.host if request.client else 'unknown'}"
-    wait = max(throttle.users.retry_after(user_key), throttle.addresses.retry_after(addr_key))
+    wait = throttle.users.acquire(user_key)
+    if wait == 0:
+        wait = throttle.addresses.acquire(addr_key)
+        if wait > 0:
+            throttle.users.release(user_key, ok=None)  # not attempted: give it back
     if wait > 0:
-        seconds = math.ceil(wait)
+        seconds = max(1, math.ceil(wait))
         raise TooManyRequests(
             f"too many failed sign-ins: try again in {seconds} s", retry_after=seconds
         )
-    user = db.scalar(select(User).where(User.username == username))
-    db.commit()  # end the read transaction before the slow hash
-    if not service.password_ok(user, password):
-        throttle.users.failed(user_key)
-        throttle.addresses.failed(addr_key)
+    ok: bool | None = None  # None until the password was actually checked
+    try:
+
+        def lookup() -> User | None:
+            found = db.scalar(select(User).where(User.username == username))
+            db.commit()  # end the read transaction before the slow hash
+            return found
+
+        user = await run_in_threadpool(lookup)
+        loop = asyncio.get_running_loop()
+        ok = await loop.run_in_executor(_hash_pool(), service.password_ok, user, password)
+    finally:  # a success clears the user's count, never the address's
+        throttle.users.release(user_key, ok=ok)
+        throttle.addresses.release(addr_key, ok=False if ok is False else None)
+    if not ok:
         raise Unauthorized("wrong username or password")
-    throttle.users.succeeded(user_key)
     assert user is not None
     return user
 

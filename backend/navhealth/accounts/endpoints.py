@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Request, Response
+from starlette.concurrency import run_in_threadpool
 
 from . import deps
 from .models import Org
@@ -12,11 +13,15 @@ router = APIRouter(prefix="/api/v1", tags=["accounts"])
 
 
 @router.post("/session", response_model=SessionOut)
-def login(body: LoginIn, request: Request, response: Response, session: deps.DbSession):
+async def login(body: LoginIn, request: Request, response: Response, session: deps.DbSession):
     """Sign in with username and password: sets the session cookie, returns the CSRF token."""
-    user = deps.login_user(request, session, username=body.username, password=body.password)
-    token = deps.start_session(response, request.app.state.settings, user, db=session)
-    org = session.get(Org, user.org_id)
+    user = await deps.login_user(request, session, username=body.username, password=body.password)
+
+    def record() -> tuple[str, Org | None]:
+        token = deps.start_session(response, request.app.state.settings, user, db=session)
+        return token, session.get(Org, user.org_id)
+
+    token, org = await run_in_threadpool(record)
     return SessionOut(
         user=user.id,
         username=user.username,

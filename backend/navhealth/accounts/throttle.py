@@ -20,6 +20,7 @@ class _State:
     failures: int = 0
     last_failure: float = 0.0
     locked_until: float = 0.0
+    pending: int = 0  # attempts being checked right now
 
 
 class LoginThrottle:
@@ -59,11 +60,47 @@ class LoginThrottle:
             st = self._keys.get(key)
             return max(0.0, st.locked_until - self.clock()) if st else 0.0
 
+    def acquire(self, key: str) -> float:
+        """Reserve one attempt for ``key``: 0 when it may proceed, else seconds to wait.
+
+        Attempts in progress count against the limit, so a burst of parallel sign-ins cannot
+        all pass the check before the first failure is recorded. Pair with :meth:`release`.
+        """
+        now = self.clock()
+        with self._lock:
+            st = self._keys.get(key)
+            if st is None:
+                st = self._keys[key] = _State()
+            if st.locked_until > now:
+                return st.locked_until - now
+            recent = st.failures if now - st.last_failure <= self.window_s else 0
+            if recent + st.pending >= self.max_failures:
+                return self.base_s
+            st.pending += 1
+            return 0.0
+
+    def release(self, key: str, *, ok: bool | None) -> None:
+        """End an attempt reserved by :meth:`acquire`.
+
+        ``ok`` True: a right password (clears the key), False: a failure, None: neither
+        (the attempt was not made, or its success must not clear this key).
+        """
+        with self._lock:
+            st = self._keys.get(key)
+            if st is not None and st.pending:
+                st.pending -= 1
+            if st is not None and st == _State():  # nothing to remember: keep memory bounded
+                del self._keys[key]
+        if ok is True:
+            self.succeeded(key)
+        elif ok is False:
+            self.failed(key)
+
     def failed(self, key: str) -> None:
         """Record a failed sign-in for ``key`` (locking it once over the limit)."""
         now = self.clock()
         with self._lock:
-            st = self._keys.pop(key, None) or _State()
+            st = self._keys.pop(key, None) or _State()  # re-inserted last: most recent
             if now - st.last_failure > self.window_s:
                 st.failures = 0
             st.failures += 1
@@ -77,4 +114,8 @@ class LoginThrottle:
 
     def succeeded(self, key: str) -> None:
         with self._lock:
-            self._keys.pop(key, None)
+            st = self._keys.get(key)
+            if st is not None:
+                st.failures, st.locked_until = 0, 0.0
+                if not st.pending:
+                    del self._keys[key]

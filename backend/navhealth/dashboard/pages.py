@@ -248,9 +248,7 @@ async def login_submit(request: Request, session: deps.DbSession) -> Response:
     password = str(form.get("password") or "")
     nxt = _safe_next(str(form.get("next") or "/"))
     try:  # back-off per user and address (issue 16 M8); the hash runs outside a transaction
-        user = await run_in_threadpool(
-            deps.login_user, request, session, username=username, password=password
-        )
+        user = await deps.login_user(request, session, username=username, password=password)
     except TooManyRequests as exc:
         resp = render(
             request,
