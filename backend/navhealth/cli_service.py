@@ -47,7 +47,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from navhealth.db import (
+        NotDurableError,
         NotMigratedError,
+        check_durable,
         check_migrated,
         connect_errors,
         connect_problem,
@@ -62,7 +64,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
         return _fail(connect_problem(settings.database_url, exc))
     try:
         check_migrated(engine)
-    except NotMigratedError as exc:
+        check_durable(engine)
+    except (NotMigratedError, NotDurableError) as exc:
         return _fail(str(exc))
     except connect_errors() as exc:  # unreachable, wrong credentials, no such database
         return _fail(connect_problem(settings.database_url, exc))

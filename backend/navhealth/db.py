@@ -200,6 +200,34 @@ def check_migrated(engine: Engine) -> None:
         )
 
 
+class NotDurableError(RuntimeError):
+    """PostgreSQL runs with a setting that can lose committed uploads on a crash."""
+
+
+#: PostgreSQL settings that must be on: off loses (fsync, synchronous_commit) or corrupts
+#: (full_page_writes) committed rows on a crash, i.e. confirmed uploads
+DURABILITY_SETTINGS = ("fsync", "full_page_writes", "synchronous_commit")
+
+
+def check_durable(engine: Engine) -> None:
+    """Raise :class:`NotDurableError` naming every durability setting that is off (PostgreSQL;
+    SQLite's ``synchronous=FULL`` is set by the engine itself)."""
+    if engine.dialect.name != "postgresql":
+        return
+    with engine.connect() as conn:
+        off = [
+            name
+            for name in DURABILITY_SETTINGS
+            if str(conn.exec_driver_sql(f"SHOW {name}").scalar()).lower() in ("off", "false")
+        ]
+    if off:
+        where = engine.url.render_as_string(hide_password=True)
+        raise NotDurableError(
+            f"database {where} runs with {', '.join(f'{n}=off' for n in off)}: a crash could "
+            "lose confirmed uploads; turn them on (postgresql.conf or ALTER DATABASE ... SET)"
+        )
+
+
 def connect_problem(url: str, exc: BaseException) -> str:
     """One line saying why the database at ``url`` cannot be used (no traceback, no password)."""
     try:

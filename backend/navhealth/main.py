@@ -21,6 +21,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from navhealth import ALGORITHM_VERSION, __version__
 from navhealth.config import Settings, get_settings
 from navhealth.db import (
+    check_durable,
     check_migrated,
     import_models,
     make_engine,
@@ -97,6 +98,7 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
 
         engine = make_engine(settings.database_url)
         check_migrated(engine)  # refuses to start on an unmigrated database
+        check_durable(engine)  # ... and on PostgreSQL with fsync & co. off
         sessions = make_sessionmaker(engine)
         app.state.settings = settings
         app.state.engine = engine
