@@ -21,7 +21,14 @@ from sqlalchemy.orm import Session, sessionmaker
 from navhealth import ALGORITHM_VERSION, __version__
 from navhealth.all_models import import_models
 from navhealth.config import Settings, get_settings
-from navhealth.db import check_migrated, make_engine, make_sessionmaker, ping, read_only
+from navhealth.db import (
+    check_durable,
+    check_migrated,
+    make_engine,
+    make_sessionmaker,
+    ping,
+    read_only,
+)
 from navhealth.errors import document_errors, error_responses, install_handlers
 from navhealth.storage import RawStore
 
@@ -91,6 +98,7 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
 
         engine = make_engine(settings.database_url)
         check_migrated(engine)  # refuses to start on an unmigrated database
+        check_durable(engine)  # ... and on PostgreSQL with fsync & co. off
         sessions = make_sessionmaker(engine)
         app.state.settings = settings
         app.state.engine = engine
