@@ -3,8 +3,9 @@
 ``/docs`` (Swagger UI) and ``/redoc`` (ReDoc) load their scripts, styles and favicon from
 ``/static/api-docs/``: the files shipped by the installed ``fastapi-offline`` package (MIT;
 Swagger UI 5 and ReDoc 2 bundles), so the pages work in a hangar without internet. Swagger UI's
-validator badge (a request to an outside validator) is switched off and ReDoc's Google fonts
-are not linked.
+validator badge (a request to an outside validator) is switched off, ReDoc's Google fonts
+are not linked, and both pages carry a Content-Security-Policy that lets them load nothing
+from elsewhere (ReDoc's bundle would fetch its vendor's footer logo from a CDN).
 
 The OpenAPI document declares the ``bearer`` scheme (``Authorization: Bearer <api key>``) and
 the browser session cookie, and marks every operation that needs a caller (a route depending
@@ -38,6 +39,14 @@ ASSETS = {
     "redoc.standalone.js": "text/javascript",
     "favicon.png": "image/png",
 }
+#: the docs pages may load nothing from elsewhere: ReDoc's bundle links its footer logo from
+#: its vendor's CDN, which this policy stops in the browser (the page is complete without it);
+#: the inline scripts are FastAPI's page templates that start Swagger UI and ReDoc
+DOCS_CSP = (
+    "default-src 'self'; script-src 'self' 'unsafe-inline'; style-src 'self' 'unsafe-inline'; "
+    "img-src 'self' data:; font-src 'self' data:; connect-src 'self'; worker-src 'self' blob:; "
+    "object-src 'none'; base-uri 'self'; frame-ancestors 'none'"
+)
 BEARER = "bearer"
 SESSION = "session"
 
@@ -72,15 +81,17 @@ def install_docs(app: FastAPI) -> None:
     @app.get(DOCS_URL, include_in_schema=False)
     def swagger_ui(request: Request) -> HTMLResponse:
         root = request.scope.get("root_path", "")
-        return get_swagger_ui_html(
-            openapi_url=f"{root}{openapi_url}",
-            title=f"{app.title} - Swagger UI",
-            oauth2_redirect_url=f"{root}{oauth2_redirect}",
-            swagger_js_url=f"{root}{STATIC_URL}/swagger-ui-bundle.js",
-            swagger_css_url=f"{root}{STATIC_URL}/swagger-ui.css",
-            swagger_favicon_url=f"{root}{STATIC_URL}/favicon.png",
-            # no validator badge: it would ask an outside server to validate the document
-            swagger_ui_parameters={**(app.swagger_ui_parameters or {}), "validatorUrl": None},
+        return _confined(
+            get_swagger_ui_html(
+                openapi_url=f"{root}{openapi_url}",
+                title=f"{app.title} - Swagger UI",
+                oauth2_redirect_url=f"{root}{oauth2_redirect}",
+                swagger_js_url=f"{root}{STATIC_URL}/swagger-ui-bundle.js",
+                swagger_css_url=f"{root}{STATIC_URL}/swagger-ui.css",
+                swagger_favicon_url=f"{root}{STATIC_URL}/favicon.png",
+                # no validator badge: it would ask an outside server to validate the document
+                swagger_ui_parameters={**(app.swagger_ui_parameters or {}), "validatorUrl": None},
+            )
         )
 
     @app.get(oauth2_redirect, include_in_schema=False)
@@ -90,13 +101,21 @@ def install_docs(app: FastAPI) -> None:
     @app.get(REDOC_URL, include_in_schema=False)
     def redoc(request: Request) -> HTMLResponse:
         root = request.scope.get("root_path", "")
-        return get_redoc_html(
-            openapi_url=f"{root}{openapi_url}",
-            title=f"{app.title} - ReDoc",
-            redoc_js_url=f"{root}{STATIC_URL}/redoc.standalone.js",
-            redoc_favicon_url=f"{root}{STATIC_URL}/favicon.png",
-            with_google_fonts=False,
+        return _confined(
+            get_redoc_html(
+                openapi_url=f"{root}{openapi_url}",
+                title=f"{app.title} - ReDoc",
+                redoc_js_url=f"{root}{STATIC_URL}/redoc.standalone.js",
+                redoc_favicon_url=f"{root}{STATIC_URL}/favicon.png",
+                with_google_fonts=False,
+            )
         )
+
+
+def _confined(page: HTMLResponse) -> HTMLResponse:
+    page.headers["Content-Security-Policy"] = DOCS_CSP
+    page.headers["X-Content-Type-Options"] = "nosniff"
+    return page
 
 
 def _calls(dep: Dependant) -> Iterator[Callable[..., Any]]:

@@ -49,6 +49,9 @@ def test_docs_pages_load_nothing_from_outside(docs_client, path):
     for ref in assets + ["/openapi.json"]:
         a = client.get(ref)
         assert a.status_code == 200 and len(a.content) > 1000, ref
+    csp = r.headers["content-security-policy"]
+    for directive in ("default-src 'self'", "img-src 'self' data:", "connect-src 'self'"):
+        assert directive in csp, csp
     if path == "/docs":
         assert "validatorUrl" in r.text and '"validatorUrl": null' in r.text
     assert client.get("/static/api-docs/../../pyproject.toml").status_code == 404

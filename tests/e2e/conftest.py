@@ -94,6 +94,7 @@ def server(tmp_path_factory, browser):
         auth = {"Authorization": f"Bearer {key}"}
         jobs = []
         plan = [
+            ("E2E-AOK", 1, ()),  # healthy, sorts before E2E-BAD by name: the fleet's order
             ("E2E-OK", 1, ()),
             ("E2E-OK", 2, ()),
             ("E2E-BAD", 1, ()),

@@ -48,11 +48,11 @@ def test_engineer_journey(page, server, shots):
     base = server["base"]
     _login(page, base, "e2e-engineer")
     rows = page.locator("#fleet-table tbody tr")
-    assert rows.count() == 2
+    assert rows.count() == 3
     bad = page.locator("tr[data-tail=E2E-BAD]")
     assert "failed" in bad.inner_text()  # state in words, not colour alone
     assert "serviceable" in page.locator("tr[data-tail=E2E-OK]").inner_text()
-    assert page.locator("svg.glyph polyline").count() == 2
+    assert page.locator("svg.glyph polyline").count() == 3
     page.screenshot(path=str(shots / "fleet.png"), full_page=True)
 
     page.click("a[href='/aircraft/E2E-BAD']")
@@ -128,4 +128,46 @@ def test_viewer_cannot_acknowledge_and_russian_works(page, server, shots):
     assert "Парк" in page.inner_text("h1")
     assert "исправен" in page.locator("tr[data-tail=E2E-OK]").inner_text()
     page.screenshot(path=str(shots / "fleet-ru.png"), full_page=True)
+    # no English word a user reads, on the real server's pages (tests/dashboard/test_russian)
+    from dashboard.test_russian import english_words
+
+    flight = page.locator("#fleet-table tr[data-tail=E2E-BAD] td a").nth(1).get_attribute("href")
+    for url in ("/", "/aircraft/E2E-BAD", flight, "/upload", "/jobs"):
+        r = page.request.get(f"{base}{url}")
+        assert r.status == 200 and english_words(r.text()) == [], (url, english_words(r.text()))
     page.click("#lang-switch")
+
+
+def test_fleet_sorted_worst_first_counting_every_open_advisory(page, server):
+    base = server["base"]
+    _login(page, base, "e2e-viewer")
+    order = page.eval_on_selector_all(
+        "#fleet-table tbody tr", "rows => rows.map(r => r.dataset.tail)"
+    )
+    # failed first, although E2E-AOK comes first by name
+    assert order.index("E2E-BAD") < order.index("E2E-AOK")
+    assert order[0] == "E2E-BAD"
+    bad = page.locator("tr[data-tail=E2E-BAD]")
+    shown = int(bad.locator("td").nth(3).inner_text())
+    due = bad.locator("td.due").inner_text()
+    assert "beyond failed (accel_x)" in due or "h to" in due
+    page.goto(f"{base}/aircraft/E2E-BAD")
+    open_rows = page.locator("table.advisories tbody tr.open")
+    flights = open_rows.locator("td:first-child a").all_inner_texts()
+    # every unacknowledged advisory of the tail, not only the latest flight's
+    assert shown == open_rows.count() and len(set(flights)) >= 2, (shown, flights)
+
+
+@pytest.mark.parametrize(("path", "ready"), [
+    ("/docs", ".swagger-ui .opblock"),
+    ("/redoc", "[data-section-id], .api-content"),
+])  # fmt: skip
+def test_api_docs_render_offline(page, server, path, ready):
+    """Swagger UI and ReDoc render with nothing fetched beyond 127.0.0.1 (the page fixture
+    aborts and reports any other request)."""
+    page.goto(f"{server['base']}{path}")
+    page.wait_for_selector(ready, timeout=30_000)
+    assert "NavHealth" in page.inner_text("body")
+    outside = [u for u in page.seen if not u.startswith((server["base"] + "/", "data:"))]
+    assert not outside, outside
+    assert any("/static/api-docs/" in u for u in page.seen)
