@@ -3,15 +3,38 @@
 (function () {
   "use strict";
 
+  // plotly.js's own words (mode bar, hints) in Russian: a locale module, as plotly defines them
+  var RU_PLOTLY = {
+    "Download plot as a PNG": "Сохранить график в PNG", "Download plot": "Сохранить график",
+    "Zoom": "Масштаб", "Pan": "Сдвиг", "Box Select": "Выделение прямоугольником",
+    "Lasso Select": "Выделение лассо", "Zoom in": "Увеличить", "Zoom out": "Уменьшить",
+    "Autoscale": "Автомасштаб", "Reset axes": "Сбросить оси", "Reset view": "Сбросить вид",
+    "Toggle Spike Lines": "Линии-указатели", "Show closest data on hover": "Ближайшая точка",
+    "Compare data on hover": "Сравнить точки", "Toggle show closest data on hover": "Ближайшая точка",
+    "Snapshot succeeded": "Снимок сохранён",
+    "Taking snapshot - this may take a few seconds": "Снимок: это займёт несколько секунд",
+    "Double-click to zoom back out": "Двойной щелчок — вернуть масштаб"
+  };
+  var locale = null;
+  function plotLocale() {
+    if (locale !== null) return locale;
+    locale = "";
+    if (document.body.dataset.lang === "ru" && window.Plotly) {
+      window.Plotly.register({ moduleType: "locale", name: "ru", dictionary: RU_PLOTLY, format: {} });
+      locale = "ru";
+    }
+    return locale;
+  }
+
   function draw(el) {
     if (el.dataset.drawn || !window.Plotly) return;
     if (el.offsetParent === null) return; // hidden (closed <details>): drawn when opened
     el.dataset.drawn = "1";
     var fig = JSON.parse(el.getAttribute("data-figure"));
     var layout = Object.assign({ autosize: true, font: { size: 11 } }, fig.layout || {});
-    window.Plotly.newPlot(el, fig.data || [], layout, {
-      responsive: true, displaylogo: false, modeBarButtonsToRemove: ["sendDataToCloud"]
-    });
+    var config = { responsive: true, displaylogo: false, modeBarButtonsToRemove: ["sendDataToCloud"] };
+    if (plotLocale()) config.locale = plotLocale();
+    window.Plotly.newPlot(el, fig.data || [], layout, config);
   }
   function drawAll(root) {
     (root || document).querySelectorAll(".fig[data-figure]").forEach(draw);

@@ -5,6 +5,7 @@ Screenshots of each page are saved in the test's output folder (tmp dir, ``scree
 from __future__ import annotations
 
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -124,6 +125,11 @@ def test_viewer_cannot_acknowledge_and_russian_works(page, server, shots):
     page.wait_for_selector("text=Тренды по полётам")
     text = page.inner_text("body")
     assert "неисправен" in text and "Прогноз" in text
+    page.wait_for_selector("#sensor-accel_x .modebar-btn", state="attached")
+    titles = page.eval_on_selector_all(
+        "#sensor-accel_x .modebar-btn[data-title]", "bs => bs.map(b => b.dataset.title)"
+    )
+    assert titles and all(re.search("[а-яА-Я]", t) for t in titles), titles  # plotly's too
     page.goto(f"{base}/")
     assert "Парк" in page.inner_text("h1")
     assert "исправен" in page.locator("tr[data-tail=E2E-OK]").inner_text()
