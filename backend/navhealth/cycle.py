@@ -23,9 +23,9 @@ from navhealth.diagnostics.decision import (
     attribute_to_aiding,
     channel_state,
     refine_onsets,
-    sensor_decisions,
+    sensor_state,
 )
-from navhealth.diagnostics.isolation import AMBIGUOUS_LOGLIK, likelihood_gains
+from navhealth.diagnostics.isolation import apply_isolation, isolate_faults
 from navhealth.diagnostics.sensors import (
     SensorSeries,
     correction_cusum,
@@ -170,6 +170,8 @@ def _sensor_entry(
         "testable_fraction": ser.testable_fraction,
         "exceedance_s": dec.exceedance,
         "affected_by": dec.affected_by,
+        "secondary_to": dec.secondary_to,
+        "fault": dec.fault,
         "ambiguous": dec.ambiguous,
         "tolerances": {"F_S_failed": tol["failed"], "F_S_degraded": tol["degraded"]},
         "evidence": dec.evidence,
@@ -303,13 +305,15 @@ def analyze_flight(
         for s, name in enumerate(SENSORS)
     }
     thresholds = {k: tolerances["sensors"][k] for k in SENSORS}
-    decisions = sensor_decisions(
-        series,
-        thresholds,
-        step_s=step_s,
-        rank=lambda cands: likelihood_gains(log, model, options.filter, cands),
-        ambiguous_gap=AMBIGUOUS_LOGLIK,
+    decisions = {
+        name: sensor_state(name, series[name], thresholds[name], step_s) for name in SENSORS
+    }
+    # every sensor out of tolerance gets its fault hypothesis; the others are re-tested with
+    # each accepted fault modelled (ALGORITHMS 7, issue 14)
+    iso = isolate_faults(
+        log, model, options.filter, series, thresholds, window_s=window_s, step_s=step_s
     )
+    apply_isolation(decisions, iso, thresholds, model, step_s=step_s)
     corrections = {
         name: correction_cusum(
             rec.t, rec.x[:, 9 + s], rec.P_prior_diag[:, 9 + s] - rec.P_diag[:, 9 + s]

@@ -16,19 +16,29 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .advisories import advisories
 from .channels import eta2, window_means
 from .sensors import EnvelopeTest, SensorSeries, onset_time
+
+__all__ = [
+    "CAUSAL_NOTE",
+    "STATES",
+    "ChannelState",
+    "UnitDecision",
+    "advisories",
+    "aiding_decisions",
+    "attribute_to_aiding",
+    "channel_state",
+    "refine_onsets",
+    "sensor_decisions",
+    "sensor_state",
+]
 
 STATES = ("serviceable", "degraded", "failed")
 #: the runner-up within this factor of the primary's exceedance makes the isolation ambiguous
 AMBIGUITY_FACTOR = 1.5
 #: evidence note of a sensor whose dates come from causal (forward) evidence
 CAUSAL_NOTE = "dated by causal (forward) evidence"
-
-_SENSOR_WORDS = {
-    "accel": ("accelerometer", "Accelerometer"),
-    "gyro": ("gyro", "Gyro"),
-}
 
 
 @dataclass
@@ -48,10 +58,14 @@ class UnitDecision:
     first_violation_s: float | None = None
     onset_s: float | None = None
     affected_by: str | None = None
+    #: a fault in its own right found with the primary's fault modelled: the primary
+    secondary_to: str | None = None
     ambiguous: bool = False
     exceedance: float = 0.0  #: integrated ratio-to-threshold excess [s]
     violation_span_s: tuple[float, float] | None = None  #: the run above threshold holding the peak
     evidence: list[dict[str, Any]] = field(default_factory=list)
+    #: the estimated fault (kind, magnitude, unit, onset_s), see :mod:`hypotheses`
+    fault: dict[str, Any] | None = None
 
 
 class ChannelState(NamedTuple):
@@ -138,6 +152,47 @@ def _exceedance(series: SensorSeries, thr: float, step_s: float) -> float:
     return float(np.sum(np.maximum(F[fin] / thr - 1.0, 0.0)) * step_s)
 
 
+def sensor_state(
+    name: str, ser: SensorSeries, thr: dict[str, float], step_s: float
+) -> UnitDecision:
+    """One sensor's state from its F_S against its thresholds, dated by the backward statistic.
+
+    ``first_violation_s`` is the first F_S crossing of the worst level crossed, ``onset_s``
+    the CUSUM change point before it, ``violation_span_s`` the run above it holding the peak.
+    """
+    dec = UnitDecision(unit=name)
+    F = ser.F_s
+    fin = np.isfinite(F)
+    for level in ("failed", "degraded"):
+        over = fin & (F > thr[level])
+        if not over.any():
+            continue
+        i = int(np.argmax(over))
+        dec.state = level
+        dec.first_violation_s = float(ser.t_grid[i])
+        dec.onset_s = onset_time(ser, dec.first_violation_s, allowance=0.5 * (1.0 + thr[level]))
+        dec.exceedance = _exceedance(ser, thr[level], step_s)
+        peak = int(np.nanargmax(np.where(fin, F, -np.inf)))
+        lo = peak
+        while lo > 0 and over[lo - 1]:
+            lo -= 1
+        hi = peak
+        while hi + 1 < len(over) and over[hi + 1]:
+            hi += 1
+        dec.violation_span_s = (float(ser.t_grid[lo]), float(ser.t_grid[hi]))
+        dec.evidence.append(
+            {
+                "statistic": "F_S",
+                "value": float(np.nanmax(F)),
+                "tolerance": thr[level],
+                "t_s": float(ser.t_grid[i]),
+                "level": level,
+            }
+        )
+        break
+    return dec
+
+
 def sensor_decisions(
     series: dict[str, SensorSeries],
     thresholds: dict[str, dict[str, float]],
@@ -157,47 +212,13 @@ def sensor_decisions(
     ``first_violation_s`` the first F_S crossing, ``onset_s`` the CUSUM change point before
     it; :func:`refine_onsets` replaces both with causal evidence where there is some.
     """
-    out: dict[str, UnitDecision] = {}
-    for name, ser in series.items():
-        thr = thresholds[name]
-        dec = UnitDecision(unit=name)
-        F = ser.F_s
-        fin = np.isfinite(F)
-        for level in ("failed", "degraded"):
-            over = fin & (F > thr[level])
-            if over.any():
-                i = int(np.argmax(over))
-                dec.state = level
-                dec.first_violation_s = float(ser.t_grid[i])
-                dec.onset_s = onset_time(
-                    ser, dec.first_violation_s, allowance=0.5 * (1.0 + thr[level])
-                )
-                dec.exceedance = _exceedance(ser, thr[level], step_s)
-                peak = int(np.nanargmax(np.where(fin, F, -np.inf)))
-                lo = peak
-                while lo > 0 and over[lo - 1]:
-                    lo -= 1
-                hi = peak
-                while hi + 1 < len(over) and over[hi + 1]:
-                    hi += 1
-                dec.violation_span_s = (float(ser.t_grid[lo]), float(ser.t_grid[hi]))
-                dec.evidence.append(
-                    {
-                        "statistic": "F_S",
-                        "value": float(np.nanmax(F)),
-                        "tolerance": thr[level],
-                        "t_s": float(ser.t_grid[i]),
-                        "level": level,
-                    }
-                )
-                break
-        out[name] = dec
+    out = {name: sensor_state(name, ser, thresholds[name], step_s) for name, ser in series.items()}
     hit = [d for d in out.values() if d.state != "serviceable"]
     if len(hit) >= 2:
         # the worst state first, then the largest and most persistent exceedance
         hit.sort(key=lambda d: (STATES.index(d.state), d.exceedance), reverse=True)
         worst = hit[0].state
-        candidates = [d for d in hit if d.state == worst][:3]
+        candidates = [d for d in hit if d.state == worst]
         scores = rank([d.unit for d in candidates]) if rank and len(candidates) >= 2 else None
         if scores:
             candidates.sort(key=lambda d: scores[d.unit], reverse=True)
@@ -380,65 +401,3 @@ def aiding_decisions(
         dec.state = _worst(dec.state, state)
         dec.evidence += [dict(e, channel=ch) for e in evidence]
     return units
-
-
-def advisories(
-    decisions: dict[str, UnitDecision], *, imu_serial: str | None, gnss_serial: str | None
-) -> list[dict[str, Any]]:
-    """Plain-language maintenance advisories for every unit not serviceable.
-
-    A unit is dated by its onset estimate ("from about t = ... s"), else by its first
-    violation.
-    """
-    out: list[dict[str, Any]] = []
-    for name, d in decisions.items():
-        if d.state == "serviceable":
-            continue
-        # the onset estimate says when the fault began; the first violation is the fallback
-        if d.onset_s is not None:
-            when = f" from about t = {d.onset_s:.0f} s"
-        elif d.first_violation_s is not None:
-            when = f" from t = {d.first_violation_s:.0f} s"
-        else:
-            when = ""
-        ev = d.evidence[0] if d.evidence else {}
-        stat = ""
-        if "value" in ev and "tolerance" in ev:
-            stat = f" ({ev['statistic']} {ev['value']:.3g} > {ev['tolerance']:.3g})"
-        if name in ("gnss", "baro"):
-            label = "GNSS receiver" if name == "gnss" else "Barometric altimeter"
-            serial = f" {gnss_serial}" if name == "gnss" and gnss_serial else ""
-            if d.state == "failed":
-                text = (
-                    f"{label}{serial} out of tolerance{when}{stat}: inspect the antenna, "
-                    "cabling and receiver; its fixes were down-weighted while out of tolerance."
-                )
-            else:
-                text = (
-                    f"{label}{serial} glitching or degraded{when}{stat}: check the antenna "
-                    "and RF environment; monitor on the next flights."
-                )
-        else:
-            kind, axis = name.split("_")
-            word = _SENSOR_WORDS[kind][1]
-            serial = f" of IMU {imu_serial}" if imu_serial else ""
-            amb = " Isolation is ambiguous: verify with a bench test." if d.ambiguous else ""
-            if d.state == "failed":
-                text = (
-                    f"{word} {axis.upper()}{serial} failed{when}{stat}: replace the IMU or "
-                    f"send it for repair; re-run calibration after replacement.{amb}"
-                )
-            else:
-                text = (
-                    f"{word} {axis.upper()}{serial} degraded{when}{stat}: schedule a "
-                    f"calibration check and watch its trend on the next flights.{amb}"
-                )
-        out.append(
-            {
-                "sensor": name,
-                "severity": "high" if d.state == "failed" else "medium",
-                "state": d.state,
-                "text": text,
-            }
-        )
-    return out

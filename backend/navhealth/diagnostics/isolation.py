@@ -3,26 +3,36 @@
 When several sensors are out of tolerance, the smoother residuals alone cannot always say
 which one failed: on a short or straight flight an accelerometer bias and a tilt driven by the
 coupled horizontal gyro (accel_x <-> gyro_y, accel_y <-> gyro_x) leave nearly equal beta_S.
-The forward innovations can: for each candidate sensor, the flight is re-filtered with a model
-that lets that sensor carry a large, nearly constant error (sigma x WIDEN, tau = TAU_FAULT),
-and the gain in the innovations' Gaussian log-likelihood over the nominal model is measured.
-The hypothesis that explains the data best is the failed sensor. Measured on 600 s flights with
-20-sigma steps (4 seeds x 4 faults on the coupled pairs): 16 of 16 right, with likelihood gains
-of 330-470 for accelerometer faults against 54-107 for the wrong hypothesis, and a margin of
-8-55 for gyro faults.
+The forward innovations can: for each candidate sensor its fault hypothesis is estimated
+(:mod:`hypotheses`: kind, onset, free magnitude), the flight is re-filtered conditioned on it,
+and the gain in the innovations' Gaussian log-likelihood over the current model is measured
+(a GLR). The hypothesis that explains the data best is the failed sensor; the others are then
+re-tested with its fault modelled (:func:`isolate_faults`), which finds a second fault in its
+own right (``secondary_to``) and clears the sensors that were only smeared (``affected_by``).
+
+In the conditioned flight the faulty sensor's state keeps sigma x WIDEN and tau = TAU_FAULT_S:
+no longer the fault's size (the fitted signal is removed from the output), but room for the
+residual of the fit (a few sigma) over a flight. Before the free-magnitude hypotheses the same
+widened state *was* the hypothesis, which could not follow a 2000-sigma step
+(``gyro_x:step:500:2000sigma`` was blamed on accel_x). :func:`likelihood_gains` keeps that
+fixed-width ranking for callers without the re-test.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from navhealth.estimation import FilterOptions, ForwardRecord, run_forward
+from navhealth.estimation import FilterOptions, ForwardRecord, run_forward, smooth
 from navhealth.flightlog.log import FlightLog
-from navhealth.sensor_model import SensorModel
+from navhealth.sensor_model import SENSORS, SensorModel
+
+from .decision import STATES, UnitDecision, sensor_state
+from .hypotheses import FaultHypothesis, estimate_hypothesis, refine_onset
+from .sensors import SensorSeries, sensor_series
 
 #: the candidate sensor's error may grow to this multiple of its model sigma
 WIDEN = 30.0
@@ -30,6 +40,13 @@ WIDEN = 30.0
 TAU_FAULT_S = 1e5
 #: top-two log-likelihood gains closer than this make the isolation ambiguous (ratio e^5)
 AMBIGUOUS_LOGLIK = 5.0
+#: a later fault needs its hypothesis to gain this much log-likelihood with the earlier ones
+#: modelled. Set on seed 33 (20-min flights): the 20-sigma gyro_z step of a double fault gains
+#: 227, the sensors only smeared by a fault already modelled 15-40; provisional until the
+#: fault-class study (issue 14 item 5) sets it from its false-secondary rate
+SECONDARY_MIN_GAIN = 50.0
+#: at most this many faults are isolated on one flight (each costs a re-test)
+MAX_FAULTS = 3
 
 
 def innovation_loglik(rec: ForwardRecord) -> float:
@@ -75,3 +92,204 @@ def likelihood_gains(
         except ValueError:
             out[s] = -math.inf
     return out
+
+
+def _hit(
+    series: dict[str, SensorSeries], thresholds: dict[str, dict[str, float]]
+) -> dict[str, str]:
+    """Sensors whose F_S crosses a threshold, with the worst level crossed."""
+    out: dict[str, str] = {}
+    for name, ser in series.items():
+        F = ser.F_s[np.isfinite(ser.F_s)]
+        if F.size == 0:
+            continue
+        for level in ("failed", "degraded"):
+            if np.max(F) > thresholds[name][level]:
+                out[name] = level
+                break
+    return out
+
+
+@dataclass
+class Isolation:
+    """The faults found one after another, and what each re-test left out of tolerance.
+
+    ``faults`` holds the accepted hypotheses in order (the first is the primary);
+    ``series[k]`` are every sensor's statistics with faults ``0..k`` accounted for;
+    ``cleared_by[s]`` names the fault whose modelling brought sensor ``s`` back in tolerance;
+    ``scores[k]`` are the candidates' likelihood gains at step k.
+    """
+
+    faults: list[FaultHypothesis] = field(default_factory=list)
+    series: list[dict[str, SensorSeries]] = field(default_factory=list)
+    cleared_by: dict[str, str] = field(default_factory=dict)
+    scores: list[dict[str, float]] = field(default_factory=list)
+    #: sensors still out of tolerance whose own hypothesis gained too little (their gains)
+    unexplained: dict[str, float] = field(default_factory=dict)
+
+
+def isolate_faults(
+    log: FlightLog,
+    model: SensorModel,
+    options: FilterOptions,
+    series: dict[str, SensorSeries],
+    thresholds: dict[str, dict[str, float]],
+    *,
+    window_s: float,
+    step_s: float,
+    max_faults: int = MAX_FAULTS,
+) -> Isolation:
+    """Find the faults one by one, each re-testing the others with the previous ones modelled.
+
+    Every sensor out of tolerance is a candidate: its fault hypothesis is estimated
+    (:func:`hypotheses.estimate_hypothesis`: kind, onset, free magnitude) and scored by its
+    innovation log-likelihood gain over the current flight and model (the GLR). The best is
+    accepted, and the flight conditioned on it (the fitted fault removed from the output, the
+    sensor's state kept wide for the residual) is smoothed again: every other sensor is
+    re-tested on those statistics against the same thresholds. The ones back in tolerance are
+    cleared by that fault; the ones still out are candidates of the next step, until none is
+    left or ``max_faults`` are accepted. A candidate whose hypothesis run diverges scores
+    -inf; when the current flight's own run diverges, the search stops.
+    """
+    iso = Isolation()
+    cur_log, cur_model = log, model
+    current = series
+    opts = replace(options, keep_covariance=False)
+    # a later step's candidates were out of tolerance to begin with: a violation that only
+    # appears once a fault is modelled is that model's residual, not a fault of its own
+    first_hit = set(_hit(series, thresholds))
+    while len(iso.faults) < max_faults:
+        done = {f.sensor for f in iso.faults}
+        hit = [s for s in _hit(current, thresholds) if s not in done and s in first_hit]
+        if not hit:
+            break
+        try:
+            base = innovation_loglik(run_forward(cur_log, cur_model, opts))
+        except ValueError:
+            break
+        hyps: dict[str, FaultHypothesis] = {}
+        scores: dict[str, float] = {}
+        for s in hit:
+            try:
+                h = estimate_hypothesis(
+                    cur_log, cur_model, opts, s, widen=WIDEN, tau_fault_s=TAU_FAULT_S,
+                    base_loglik=base, loglik=innovation_loglik,
+                )  # fmt: skip
+            except ValueError:
+                scores[s] = -math.inf
+                continue
+            hyps[s], scores[s] = h, h.loglik_gain
+        iso.scores.append(scores)
+        if not hyps:
+            break
+        best = max(hyps, key=lambda s: scores[s])
+        if iso.faults and scores[best] < SECONDARY_MIN_GAIN:
+            # still out of tolerance, but no fault of their own explains it better than the
+            # residual of the faults already modelled
+            iso.unexplained = {s: scores[s] for s in hit}
+            break
+        h = refine_onset(
+            hyps[best], cur_log, cur_model, opts, base_loglik=base, loglik=innovation_loglik
+        )
+        sm = smooth(h.record)
+        nxt = {
+            name: sensor_series(sm.t, sm.beta_s[:, 9 + k], window_s=window_s, step_s=step_s)
+            for k, name in enumerate(SENSORS)
+        }
+        still = _hit(nxt, thresholds)
+        for s in hit:
+            if s != best and s not in still:
+                iso.cleared_by.setdefault(s, best)
+        iso.faults.append(h)
+        iso.series.append(nxt)
+        cur_log, cur_model, current = h.log, h.model, nxt
+    return iso
+
+
+def apply_isolation(
+    decisions: dict[str, UnitDecision],
+    iso: Isolation,
+    thresholds: dict[str, dict[str, float]],
+    model: SensorModel,
+    *,
+    step_s: float,
+    ambiguous_gap: float = AMBIGUOUS_LOGLIK,
+) -> None:
+    """Turn the faults found by :func:`isolate_faults` into the sensors' decisions.
+
+    The primary (the first fault) takes the worst state of the sensors out of tolerance (a
+    coupled sensor may have crossed higher), ambiguous when the runner-up's likelihood gain
+    is within ``ambiguous_gap``. Each later fault is failed or degraded in its own right by
+    its statistics with the earlier faults modelled, ``secondary_to`` the primary. A sensor
+    back in tolerance once a fault is modelled is serviceable, ``affected_by`` that fault; one
+    still out when the search stopped is reported like a later fault. Every fault found
+    carries its ``fault`` block; every candidate its likelihood gains in the evidence.
+    """
+    if not iso.faults:
+        return
+    primary = iso.faults[0].sensor
+    hit = [d for d in decisions.values() if d.state != "serviceable"]
+    worst = max((d.state for d in hit), key=STATES.index, default="failed")
+    for step, scores in enumerate(iso.scores):
+        for s, gain in scores.items():
+            decisions[s].evidence.append(
+                {"statistic": "fault-hypothesis log-likelihood gain", "value": gain, "step": step}
+            )
+    first = iso.scores[0]
+    ranked = sorted(first.values(), reverse=True)
+    p = decisions[primary]
+    p.state = worst if p.state != "serviceable" else p.state
+    if len(ranked) >= 2 and ranked[0] - ranked[1] < ambiguous_gap:
+        runner = max((s for s in first if s != primary), key=lambda s: first[s])
+        p.ambiguous = decisions[runner].ambiguous = True
+    for k, h in enumerate(iso.faults):
+        if k > 0:
+            _secondary(decisions, h.sensor, iso.series[k - 1][h.sensor], thresholds, step_s,
+                       primary, [f.sensor for f in iso.faults[:k]])  # fmt: skip
+        decisions[h.sensor].fault = h.to_json(model)
+    found = {f.sensor for f in iso.faults}
+    last = iso.series[-1]
+    for d in hit:
+        if d.unit in found:
+            continue
+        if d.unit in iso.cleared_by:
+            by = iso.cleared_by[d.unit]
+            d.evidence.append(
+                {"note": f"explained by {by}: back in tolerance with its fault modelled",
+                 "state": d.state}
+            )  # fmt: skip
+            d.state, d.affected_by = "serviceable", by
+        elif d.unit in iso.unexplained:
+            d.evidence.append(
+                {"note": f"explained by {primary}: still out of tolerance with the faults found "
+                 "modelled, but a fault of its own gains too little likelihood",
+                 "state": d.state, "loglik_gain": iso.unexplained[d.unit],
+                 "loglik_gain_needed": SECONDARY_MIN_GAIN}
+            )  # fmt: skip
+            d.state, d.affected_by = "serviceable", primary
+        else:
+            _secondary(decisions, d.unit, last[d.unit], thresholds, step_s, primary,
+                       [f.sensor for f in iso.faults])  # fmt: skip
+
+
+def _secondary(
+    decisions: dict[str, UnitDecision],
+    name: str,
+    ser: SensorSeries,
+    thresholds: dict[str, dict[str, float]],
+    step_s: float,
+    primary: str,
+    modelled: list[str],
+) -> None:
+    """Replace a sensor's decision by its re-test's, a fault in its own right."""
+    old = decisions[name]
+    new = sensor_state(name, ser, thresholds[name], step_s)
+    if new.state == "serviceable":  # cannot happen for a sensor still out; keep it safe
+        new.state = old.state
+    new.secondary_to = primary
+    new.evidence = old.evidence + new.evidence
+    new.evidence.append(
+        {"note": f"still out of tolerance with the fault of {', '.join(modelled)} modelled",
+         "state": new.state}
+    )  # fmt: skip
+    decisions[name] = new

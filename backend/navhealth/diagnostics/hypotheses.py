@@ -1,0 +1,388 @@
+"""Fault hypotheses on one IMU axis: kind, onset and magnitude, and the flight conditioned on it.
+
+A hypothesis says what the sensor's output error did: a bias ``step`` of free magnitude b
+from t0, a ``ramp`` r (t - t0), a ``stuck`` output (frozen from t0), or a ``noise`` increase
+by a factor. It is estimated from the flight, not assumed:
+
+* **stuck** and **noise** show in the raw output itself, whatever the coupling: a frozen
+  output repeats one increment exactly (white noise never does, so a run of
+  :data:`STUCK_MIN_S` of identical increments is the evidence), and a noisier one has a larger
+  spread of second differences after the change than before (:func:`noise_change`).
+* **step** and **ramp** are fitted to the sensor's smoothed error estimate under a *tracking*
+  model that lets that one state follow a change of any plausible size (bias sigma x
+  :data:`TRACK_WIDEN`): a least-squares change-point fit of each shape over every onset
+  (:func:`fit_change`), the smaller residual choosing the shape. The fitted signal is then
+  removed from the recorded increments (:func:`correct_log`) and the flight re-filtered with
+  the sensor's state only moderately wide (``WIDEN`` of :mod:`isolation`, to absorb the
+  residual of the fit); the residual estimate refines the magnitude (one Newton step of the
+  fit, which is linear in the magnitude once the onset is fixed).
+
+The re-filtered flight is the flight *conditioned on the hypothesis*: its innovation
+log-likelihood against the current model's is the hypothesis's generalized likelihood ratio
+(magnitude and onset at their estimates), and its smoother statistics re-test the other
+sensors with this fault accounted for (:func:`isolation.isolate_faults`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from navhealth.estimation import FilterOptions, ForwardRecord, SmoothedFlight, run_forward, smooth
+from navhealth.flightlog.log import FlightLog
+from navhealth.sensor_model import SENSORS, SensorModel
+
+FloatArray = NDArray[np.float64]
+
+#: the tracking model's bias sigma, in multiples of the model's, for a step or ramp of free
+#: magnitude. With tau = TAU_TRACK_S its random walk lets the smoothed estimate follow a
+#: 2000-sigma gyro step to within 6 sigma rms (seed 33; 30 sigma: 470 sigma rms, the estimate
+#: lags the step by minutes) while a 20-sigma accelerometer step stays within 2 sigma rms.
+TRACK_WIDEN = 1e3
+#: a stuck output's error is the axis' signal change since the freeze: the hypothesis gives
+#: the state the spread of the output about the frozen level before the freeze, at least
+#: STUCK_WIDEN sigma (manoeuvres: about 1 g, 1e4 sigma of a mid-grade accelerometer), as a
+#: random walk (tau TAU_TRACK_S). On seed 33 this tracks a stuck accel_x within 10 sigma rms
+#: (1e3: 1700 sigma rms, it cannot follow a turn); a Gauss-Markov state with the motion's
+#: correlation time (10 s) lowered the likelihood of a stuck gyro_z by 4e6 instead
+STUCK_WIDEN = 1e4
+#: correlation time of the tracking models [s]: longer than any flight (a persistent fault)
+TAU_TRACK_S = 1e5
+#: identical successive increments over this long make an output stuck: under white noise
+#: two successive samples are never equal, and a quantized real sensor in flight does not
+#: hold one code for 1000 samples
+STUCK_MIN_S = 10.0
+#: a noise increase: the noise level after the change point over before exceeds this factor
+#: (see :func:`noise_change`)
+NOISE_FACTOR = 1.5
+#: window of the noise level [s]
+NOISE_WINDOW_S = 10.0
+#: refits of a step or ramp on the flight corrected by the previous fit (at most)
+REFINE_ITERATIONS = 3
+#: the onset's likelihood search: this far before the change-point fit, on this grid [s]
+ONSET_SEARCH_S = 30.0
+ONSET_STEP_S = 2.0
+#: least tail of the flight after an onset for a change-point fit [s]
+MIN_TAIL_S = 30.0
+
+_UNITS = {
+    ("accel", "step"): "m/s^2",
+    ("gyro", "step"): "rad/s",
+    ("accel", "ramp"): "m/s^3",
+    ("gyro", "ramp"): "rad/s^2",
+    ("accel", "stuck"): "m/s^2",
+    ("gyro", "stuck"): "rad/s",
+    ("accel", "noise"): "1",
+    ("gyro", "noise"): "1",
+}
+
+
+@dataclass
+class FaultHypothesis:
+    """One sensor's estimated fault and the flight filtered under it."""
+
+    sensor: str
+    kind: str  #: step, ramp, stuck or noise
+    onset_s: float
+    magnitude: float  #: SI (see :attr:`unit`); a stuck output's frozen rate; a noise factor
+    log: FlightLog  #: the flight with the fault's signal removed (as recorded for stuck, noise)
+    model: SensorModel  #: the model that flight is filtered with
+    record: ForwardRecord
+    loglik_gain: float = 0.0  #: innovation log-likelihood over the current model's
+
+    @property
+    def unit(self) -> str:
+        """SI unit of :attr:`magnitude`."""
+        return _UNITS[(self.sensor.split("_")[0], self.kind)]
+
+    def magnitude_sigma(self, model: SensorModel) -> float | None:
+        """Magnitude in the nominal model's bias sigmas (step and stuck), else None."""
+        if self.kind not in ("step", "stuck"):
+            return None
+        return self.magnitude / model.axis(self.sensor).bias_sigma
+
+    def to_json(self, model: SensorModel) -> dict[str, Any]:
+        """The report's ``fault`` block (docs/report-v1.md)."""
+        out: dict[str, Any] = {
+            "kind": self.kind,
+            "magnitude": self.magnitude,
+            "unit": self.unit,
+            "onset_s": self.onset_s,
+        }
+        sig = self.magnitude_sigma(model)
+        if sig is not None:
+            out["magnitude_sigma"] = sig
+        out["loglik_gain"] = self.loglik_gain
+        return out
+
+
+def widened(model: SensorModel, sensor: str, factor: float, tau_s: float) -> SensorModel:
+    """``model`` with one sensor's bias sigma times ``factor`` and correlation time ``tau_s``."""
+    data = model.to_dict()
+    kind, axis = sensor.split("_")
+    data[kind][axis]["bias_sigma"] *= factor
+    data[kind][axis]["tau_s"] = tau_s
+    data.pop("tolerances", None)
+    return SensorModel.model_validate(data)
+
+
+def noisier(model: SensorModel, sensor: str, factor: float) -> SensorModel:
+    """``model`` with one sensor's noise density times ``factor``."""
+    data = model.to_dict()
+    kind, axis = sensor.split("_")
+    data[kind][axis]["noise_density"] *= factor
+    data.pop("tolerances", None)
+    return SensorModel.model_validate(data)
+
+
+def _axis_increments(log: FlightLog, sensor: str) -> FloatArray:
+    kind, axis = sensor.split("_")
+    data = log.imu.dv if kind == "accel" else log.imu.dtheta
+    return np.asarray(data[:, "xyz".index(axis)], dtype=float)
+
+
+def stuck_onset(log: FlightLog, sensor: str) -> float | None:
+    """Start of the first run of identical increments lasting :data:`STUCK_MIN_S`, or None."""
+    y = _axis_increments(log, sensor)
+    t = log.imu.t
+    if len(y) < 3:
+        return None
+    same = np.concatenate([[False], np.diff(y) == 0.0])
+    # runs of consecutive repeats: a run of repeats starting at sample i freezes y[i - 1]
+    edges = np.diff(np.concatenate([[0], same.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    for a, b in zip(starts, ends, strict=True):
+        if t[b - 1] - t[a - 1] >= STUCK_MIN_S:
+            return float(t[a - 1])
+    return None
+
+
+def noise_change(log: FlightLog, sensor: str) -> tuple[float, float] | None:
+    """Change point and factor of the raw output's noise level: (t0, after / before).
+
+    The second difference of white increments has sigma sqrt(6) N sqrt(dt), and the motion
+    contributes little to it at the IMU rate. Its level per :data:`NOISE_WINDOW_S` window is
+    a median absolute value (robust to the motion's bursts); the change point splits the log
+    levels into two means with the least residual. None when the flight is too short.
+    """
+    y = _axis_increments(log, sensor)
+    t = log.imu.t[1:-1]
+    d2 = np.abs(y[2:] - 2.0 * y[1:-1] + y[:-2])
+    dt = float(np.median(np.diff(log.imu.t)))
+    per = max(1, int(round(NOISE_WINDOW_S / dt)))
+    nw = len(d2) // per
+    if nw < 6:
+        return None
+    med = np.median(d2[: nw * per].reshape(nw, per), axis=1)
+    if not np.all(med > 0):
+        return None
+    z = np.log(med)
+    c = np.cumsum(z)
+    k = np.arange(2, nw - 1)  # at least two windows on each side
+    m_lo, m_hi = c[k - 1] / k, (c[-1] - c[k - 1]) / (nw - k)
+    gain = k * (nw - k) / nw * (m_hi - m_lo) ** 2  # between-segment sum of squares
+    j = int(np.argmax(gain))
+    return float(t[k[j] * per]), float(math.exp(m_hi[j] - m_lo[j]))
+
+
+def fit_change(
+    t: FloatArray, y: FloatArray, kind: str, *, onset_s: float | None = None
+) -> tuple[float, float, float]:
+    """Least-squares change point: y = 0 before t0, then b (step) or r (t - t0) (ramp).
+
+    Every epoch is tried as t0 (closed form per t0 from suffix sums, O(E)), unless
+    ``onset_s`` fixes it. Returns (t0, magnitude, residual sum of squares).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(y)
+    t, y = t[ok], y[ok]
+
+    def suffix(a: FloatArray) -> FloatArray:
+        return np.cumsum(a[::-1])[::-1]
+
+    n = suffix(np.ones_like(t))
+    s1, st, st2, sty = suffix(y), suffix(t), suffix(t * t), suffix(t * y)
+    total = float(np.sum(y * y))
+    if kind == "step":
+        mag = s1 / n
+        sse = total - s1 * mag
+    elif kind == "ramp":
+        t0 = t
+        num = sty - t0 * s1
+        den = st2 - 2.0 * t0 * st + n * t0 * t0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mag = np.where(den > 0, num / den, 0.0)
+        sse = total - mag * num
+    else:
+        raise ValueError(f"fit_change fits a step or a ramp, not {kind!r}")
+    if onset_s is not None:
+        j = int(min(np.searchsorted(t, onset_s), len(t) - 1))
+        return float(t[j]), float(mag[j]), float(sse[j])
+    valid = t <= t[-1] - MIN_TAIL_S
+    if not valid.any():
+        valid[:] = True
+    j = int(np.argmin(np.where(valid, sse, np.inf)))
+    return float(t[j]), float(mag[j]), float(sse[j])
+
+
+def fault_profile(t: FloatArray, kind: str, onset_s: float, magnitude: float) -> FloatArray:
+    """A step or ramp error at times ``t``."""
+    after = t >= onset_s
+    if kind == "step":
+        return np.where(after, magnitude, 0.0)
+    return np.where(after, magnitude * (t - onset_s), 0.0)
+
+
+def fault_signal_integral(
+    t: FloatArray, dt: float, kind: str, onset_s: float, magnitude: float
+) -> FloatArray:
+    """Integral of a step or ramp error over each increment's interval (t - dt, t]."""
+    a = np.maximum(t - dt, onset_s)
+    span = np.clip(t - a, 0.0, None)
+    if kind == "step":
+        return magnitude * span
+    if kind == "ramp":
+        return 0.5 * magnitude * np.where(span > 0, (t - onset_s) ** 2 - (a - onset_s) ** 2, 0.0)
+    raise ValueError(f"only a step or a ramp can be removed from the output, not {kind!r}")
+
+
+def correct_log(
+    log: FlightLog, sensor: str, kind: str, onset_s: float, magnitude: float
+) -> FlightLog:
+    """The flight with a step or ramp error of one axis removed from its increments."""
+    t = np.asarray(log.imu.t, dtype=float)
+    dt = float(np.median(np.diff(t)))
+    kind_s, axis = sensor.split("_")
+    field = "dv" if kind_s == "accel" else "dtheta"
+    data = np.array(getattr(log.imu, field), dtype=float, copy=True)
+    data[:, "xyz".index(axis)] -= fault_signal_integral(t, dt, kind, onset_s, magnitude)
+    return replace(log, imu=replace(log.imu, **{field: data}))
+
+
+def _track(
+    log: FlightLog, model: SensorModel, options: FilterOptions, sensor: str, factor: float
+) -> tuple[ForwardRecord, SmoothedFlight]:
+    rec = run_forward(log, widened(model, sensor, factor, TAU_TRACK_S), options)
+    return rec, smooth(rec)
+
+
+def estimate_hypothesis(
+    log: FlightLog,
+    model: SensorModel,
+    options: FilterOptions,
+    sensor: str,
+    *,
+    widen: float,
+    tau_fault_s: float,
+    base_loglik: float,
+    loglik: Any,
+) -> FaultHypothesis:
+    """Estimate one sensor's fault hypothesis on ``log`` (whose model is ``model``).
+
+    ``widen`` and ``tau_fault_s`` set the state the hypothesis run keeps for the residual of
+    the fitted fault; ``loglik(record)`` is the innovation log-likelihood and ``base_loglik``
+    its value on the current flight and model, so that ``loglik_gain`` is the GLR.
+    Raises ValueError when a filter diverges.
+    """
+    s = SENSORS.index(sensor)
+    opts = replace(options, keep_covariance=False)
+    frozen = stuck_onset(log, sensor)
+    if frozen is not None:
+        y = _axis_increments(log, sensor)
+        t = log.imu.t
+        dt = float(np.median(np.diff(t)))
+        level = float(y[min(np.searchsorted(t, frozen), len(y) - 1)]) / dt
+        # the frozen output's error is the axis' signal change since the freeze: its scale is
+        # the spread of the output about the frozen level before it
+        spread = (
+            float(np.sqrt(np.mean((y[t < frozen] / dt - level) ** 2))) if frozen > t[0] else 0.0
+        )
+        sig = model.axis(sensor).bias_sigma
+        hyp_model = widened(model, sensor, max(spread / sig, STUCK_WIDEN), TAU_TRACK_S)
+        rec = run_forward(log, hyp_model, opts)
+        return FaultHypothesis(
+            sensor, "stuck", frozen, level, log, hyp_model, rec, loglik(rec) - base_loglik
+        )
+    noise = noise_change(log, sensor)
+    if noise is not None and noise[1] > NOISE_FACTOR:
+        hyp_model = noisier(model, sensor, noise[1])
+        rec = run_forward(log, hyp_model, opts)
+        return FaultHypothesis(
+            sensor, "noise", noise[0], noise[1], log, hyp_model, rec, loglik(rec) - base_loglik
+        )
+    _, sm_t = _track(log, model, opts, sensor, TRACK_WIDEN)
+    fits = {k: fit_change(sm_t.t, sm_t.est[:, s], k) for k in ("step", "ramp")}
+    kind = min(fits, key=lambda k: fits[k][2])
+    t0, mag, _ = fits[kind]
+    # remove the fitted fault and keep a moderately wide state for the residual; the fitted
+    # profile plus the residual's smoothed estimate is refitted (onset and magnitude) until
+    # the onset moves by less than a second: a misplaced onset of a large fault leaves an
+    # uncorrected stretch whose attitude or velocity error smears into the coupled sensors
+    hyp_model = widened(model, sensor, widen, tau_fault_s)
+    for _ in range(REFINE_ITERATIONS):
+        fixed = correct_log(log, sensor, kind, t0, mag)
+        rec = run_forward(fixed, hyp_model, opts)
+        sm = smooth(rec)
+        total = fault_profile(sm.t, kind, t0, mag) + sm.est[:, s]
+        t1, mag1, _ = fit_change(sm.t, total, kind)
+        moved = abs(t1 - t0)
+        t0, mag = t1, mag1
+        if moved < 1.0:
+            break
+    fixed = correct_log(log, sensor, kind, t0, mag)
+    rec = run_forward(fixed, hyp_model, opts)
+    return FaultHypothesis(sensor, kind, t0, mag, fixed, hyp_model, rec, loglik(rec) - base_loglik)
+
+
+def refine_onset(
+    h: FaultHypothesis,
+    log: FlightLog,
+    model: SensorModel,
+    options: FilterOptions,
+    *,
+    base_loglik: float,
+    loglik: Any,
+) -> FaultHypothesis:
+    """Move a step or ramp's onset to the innovation likelihood's maximum near it.
+
+    The change-point fit dates a gyro step late by up to tens of seconds (the smoothed
+    estimate follows a slowly observed state with a lag), and the stretch left uncorrected
+    between the true and the fitted onset leaves an attitude error that smears into the
+    coupled sensors. The likelihood of the corrected flight is evaluated on a grid of
+    :data:`ONSET_STEP_S` over [onset - ONSET_SEARCH_S, onset + ONSET_STEP_S * 4], the magnitude
+    refitted at the best onset. ``log`` and ``model`` are the flight and model the
+    hypothesis was estimated on.
+    """
+    if h.kind not in ("step", "ramp"):
+        return h
+    s = SENSORS.index(h.sensor)
+    opts = replace(options, keep_covariance=False)
+    best = (h.loglik_gain + base_loglik, h.onset_s)
+    grid = h.onset_s + np.arange(-ONSET_SEARCH_S, 4.5 * ONSET_STEP_S, ONSET_STEP_S)
+    for t0 in grid:
+        if t0 <= float(log.imu.t[0]) or abs(t0 - h.onset_s) < 1e-9:
+            continue
+        try:
+            ll = loglik(
+                run_forward(correct_log(log, h.sensor, h.kind, t0, h.magnitude), h.model, opts)
+            )
+        except ValueError:
+            continue
+        if ll > best[0]:
+            best = (ll, float(t0))
+    if best[1] == h.onset_s:
+        return h
+    t0 = best[1]
+    fixed = correct_log(log, h.sensor, h.kind, t0, h.magnitude)
+    sm = smooth(run_forward(fixed, h.model, opts))
+    _, dmag, _ = fit_change(sm.t, sm.est[:, s], h.kind, onset_s=t0)
+    mag = h.magnitude + (dmag if math.isfinite(dmag) and abs(dmag) < abs(h.magnitude) else 0.0)
+    fixed = correct_log(log, h.sensor, h.kind, t0, mag)
+    rec = run_forward(fixed, h.model, opts)
+    return replace(h, onset_s=t0, magnitude=mag, log=fixed, record=rec,
+                   loglik_gain=loglik(rec) - base_loglik)  # fmt: skip
