@@ -23,8 +23,10 @@ from navhealth.diagnostics.decision import (
     attribute_to_aiding,
     channel_state,
     refine_onsets,
+    sensor_decisions,
     sensor_state,
 )
+from navhealth.diagnostics.hypotheses import FaultHypothesis
 from navhealth.diagnostics.isolation import apply_isolation, isolate_faults
 from navhealth.diagnostics.sensors import (
     SensorSeries,
@@ -178,6 +180,22 @@ def _sensor_entry(
     }
 
 
+def _gnss_fault(
+    units: dict[str, UnitDecision], h: FaultHypothesis, secondary_to: str | None, model: SensorModel
+) -> None:
+    """The GNSS failed by its channels' disagreement (a velocity bias or position drift that
+    explains the flight better than any IMU fault), whatever its channels' own tests said."""
+    g = units.setdefault("gnss", UnitDecision(unit="gnss"))
+    g.evidence.append(
+        {"note": f"GNSS {h.channel} channels in error: explains the flight better than any "
+         "IMU fault", "loglik_gain": h.loglik_gain, "previous_state": g.state}
+    )  # fmt: skip
+    g.state = "failed"
+    g.onset_s = h.onset_s if g.onset_s is None else min(g.onset_s, h.onset_s)
+    g.fault = h.to_json(model)
+    g.secondary_to = secondary_to
+
+
 def identify_sensors(
     log: FlightLog,
     rec: ForwardRecord,
@@ -313,7 +331,10 @@ def analyze_flight(
     iso = isolate_faults(
         log, model, options.filter, series, thresholds, window_s=window_s, step_s=step_s
     )
-    apply_isolation(decisions, iso, thresholds, model, step_s=step_s)
+    if iso.faults:
+        apply_isolation(decisions, iso, thresholds, model, step_s=step_s)
+    else:  # no hypothesis could be filtered: rank by the statistics alone
+        decisions = sensor_decisions(series, thresholds, step_s=step_s)
     corrections = {
         name: correction_cusum(
             rec.t, rec.x[:, 9 + s], rec.P_prior_diag[:, 9 + s] - rec.P_diag[:, 9 + s]
@@ -338,6 +359,9 @@ def analyze_flight(
     )
     blamed = attribute_to_aiding(decisions, glitches, hours=hours, window_s=window_s)
     units = aiding_decisions(channel_states, decisions, aiding_blamed=blamed)
+    aiding = iso.aiding_fault()
+    if aiding is not None:
+        _gnss_fault(units, *aiding, model)
     sensors: dict[str, Any] = {
         name: _sensor_entry(
             series[name], decisions[name], thresholds[name], float(np.mean(sm.est[:, s]))
@@ -351,6 +375,9 @@ def analyze_flight(
             "onset_s": dec.onset_s,
             "evidence": dec.evidence,
         }
+        if name == "gnss":
+            sensors[name]["fault"] = dec.fault
+            sensors[name]["secondary_to"] = dec.secondary_to
     progress("identification", 0.9)
     identified = identify_sensors(log, rec, sm, decisions, model)
     for name, (ident, acf, reason) in identified.items():

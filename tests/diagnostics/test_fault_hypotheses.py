@@ -1,5 +1,7 @@
-"""Every fault, its kind and size (issue 14 items 1-2): the cycle on short faulty flights, and
-the hypothesis fits against closed forms."""
+"""Every fault, its kind and size, GNSS or IMU by the evidence (issue 14 items 1-3).
+
+The cycle on short faulty flights, and the hypothesis fits against closed forms.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +9,7 @@ import numpy as np
 import pytest
 
 from navhealth.cycle import analyze_flight
+from navhealth.diagnostics.gnss_hypotheses import GNSS_DRIFT_MIN_MPS, correct_gnss, gnss_drift
 from navhealth.diagnostics.hypotheses import (
     correct_log,
     fault_signal_integral,
@@ -161,3 +164,46 @@ def test_correct_log_removes_an_injected_step_exactly():
     faulty = simulate_flight(duration_s=600.0, seed=42, faults=["accel_y:step:50.003:0.02"])
     fixed = correct_log(faulty, "accel_y", "step", 50.003, 0.02)
     np.testing.assert_allclose(fixed.imu.dv, clean.imu.dv, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("spec", "channel", "size"),
+    [("gnss_vel:step:500:0.08", "velocity", 0.08), ("gnss_pos:ramp:500:0.02", "position", 0.02)],
+)
+def test_gnss_fault_is_told_from_an_imu_fault_by_the_channels(model, spec, channel, size):
+    """GNSS velocity bias (no outliers) and position drift: the GNSS failed, no IMU sensor.
+
+    Before: the velocity bias failed accel_z ("replace the IMU"); the drift found nothing.
+    The simulator biases all three NED axes by ``size``.
+    """
+    log = simulate_flight(duration_s=1200.0, seed=33, faults=[spec])
+    doc = analyze_flight(log, model).to_json()
+    assert doc["summary"]["failed"] == ["gnss"], _states(doc)
+    g = doc["sensors"]["gnss"]
+    assert g["fault"]["channel"] == channel and g["secondary_to"] is None
+    np.testing.assert_allclose(g["fault"]["vector_ned"], [size] * 3, rtol=0.15)
+    assert abs(g["fault"]["onset_s"] - 500.0) <= 10.0
+    (adv,) = doc["advisories"]
+    assert adv["sensor"] == "gnss" and "antenna" in adv["text"]
+    for s in IMU_UNITS:
+        assert doc["sensors"][s]["affected_by"] in (None, "gnss")
+
+
+def test_gnss_channels_agree_on_healthy_flights():
+    """D(t) = integral(v) - change(position) drifts by mm/s at most on healthy flights."""
+    for seed in (41, 42, 43):
+        log = simulate_flight(duration_s=1200.0, seed=seed)
+        assert gnss_drift(log) is None
+        assert gnss_drift(log, min_rate_mps=0.0).rate_mps.max() < GNSS_DRIFT_MIN_MPS / 2
+
+
+def test_correct_gnss_removes_an_injected_velocity_bias_and_position_ramp():
+    clean = simulate_flight(duration_s=600.0, seed=42)
+    for spec, kind, rate in (("gnss_vel:step:300:0.1", "step", 0.1),
+                             ("gnss_pos:ramp:300:0.05", "ramp", -0.05)):  # fmt: skip
+        faulty = simulate_flight(duration_s=600.0, seed=42, faults=[spec])
+        fixed = correct_gnss(faulty, kind, 300.0, np.full(3, rate))
+        np.testing.assert_allclose(fixed.gnss.v_n, clean.gnss.v_n, atol=1e-9)
+        np.testing.assert_allclose(fixed.gnss.alt_m, clean.gnss.alt_m, atol=1e-6)
+        np.testing.assert_allclose(fixed.gnss.lat_deg, clean.gnss.lat_deg, atol=1e-11)
+        np.testing.assert_allclose(fixed.gnss.lon_deg, clean.gnss.lon_deg, atol=1e-11)

@@ -30,6 +30,10 @@ def _fault_words(fault: dict[str, Any] | None) -> str:
     kind, mag, unit = fault["kind"], fault["magnitude"], fault["unit"]
     sig = fault.get("magnitude_sigma")
     size = f" ({abs(sig):.0f} sigma)" if sig is not None else ""
+    if fault.get("channel") == "velocity":
+        return f", its velocity biased by {mag:.3g} {unit} (position consistent with the INS)"
+    if fault.get("channel") == "position":
+        return f", its position drifting at {mag:.3g} {unit} (velocity consistent with the INS)"
     if kind == "step":
         return f", a bias step of {mag:.3g} {unit}{size}"
     if kind == "ramp":
@@ -76,6 +80,7 @@ def advisories(
         if name in ("gnss", "baro"):
             label = "GNSS receiver" if name == "gnss" else "Barometric altimeter"
             serial = f" {gnss_serial}" if name == "gnss" and gnss_serial else ""
+            stat += _fault_words(d.fault)
             if d.state == "failed":
                 text = (
                     f"{label}{serial} out of tolerance{when}{stat}: inspect the antenna, "

@@ -78,6 +78,8 @@ _UNITS = {
     ("gyro", "stuck"): "rad/s",
     ("accel", "noise"): "1",
     ("gyro", "noise"): "1",
+    ("gnss", "step"): "m/s",
+    ("gnss", "ramp"): "m/s",
 }
 
 
@@ -93,6 +95,10 @@ class FaultHypothesis:
     model: SensorModel  #: the model that flight is filtered with
     record: ForwardRecord
     loglik_gain: float = 0.0  #: innovation log-likelihood over the current model's
+    channel: str | None = None  #: GNSS: ``velocity`` or ``position``
+    vector: list[float] | None = None  #: GNSS: the NED bias [m/s] or drift rate [m/s]
+    #: GNSS: the other kind's (position drift against velocity bias) likelihood gain
+    runner_up_gain: float | None = None
 
     @property
     def unit(self) -> str:
@@ -100,8 +106,8 @@ class FaultHypothesis:
         return _UNITS[(self.sensor.split("_")[0], self.kind)]
 
     def magnitude_sigma(self, model: SensorModel) -> float | None:
-        """Magnitude in the nominal model's bias sigmas (step and stuck), else None."""
-        if self.kind not in ("step", "stuck"):
+        """Magnitude in the nominal model's bias sigmas (IMU step and stuck), else None."""
+        if self.kind not in ("step", "stuck") or self.sensor not in SENSORS:
             return None
         return self.magnitude / model.axis(self.sensor).bias_sigma
 
@@ -116,6 +122,12 @@ class FaultHypothesis:
         sig = self.magnitude_sigma(model)
         if sig is not None:
             out["magnitude_sigma"] = sig
+        if self.channel is not None:
+            out["channel"] = self.channel
+            out["vector_ned"] = self.vector
+            if self.runner_up_gain is not None:
+                # the two GNSS kinds differ mainly by the jump at the onset
+                out["other_kind_loglik_gain"] = self.runner_up_gain
         out["loglik_gain"] = self.loglik_gain
         return out
 
@@ -189,37 +201,46 @@ def noise_change(log: FlightLog, sensor: str) -> tuple[float, float] | None:
     return float(t[k[j] * per]), float(math.exp(m_hi[j] - m_lo[j]))
 
 
-def fit_change(
-    t: FloatArray, y: FloatArray, kind: str, *, onset_s: float | None = None
-) -> tuple[float, float, float]:
-    """Least-squares change point: y = 0 before t0, then b (step) or r (t - t0) (ramp).
+def change_curves(t: FloatArray, y: FloatArray, kind: str) -> tuple[FloatArray, FloatArray]:
+    """Magnitude and residual sum of squares of the fit with the onset at each ``t``.
 
-    Every epoch is tried as t0 (closed form per t0 from suffix sums, O(E)), unless
-    ``onset_s`` fixes it. Returns (t0, magnitude, residual sum of squares).
+    y = 0 before t0, then b (step) or r (t - t0) (ramp); closed form per t0 from suffix sums,
+    O(E). ``t`` and ``y`` finite.
     """
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    ok = np.isfinite(y)
-    t, y = t[ok], y[ok]
 
     def suffix(a: FloatArray) -> FloatArray:
         return np.cumsum(a[::-1])[::-1]
 
     n = suffix(np.ones_like(t))
-    s1, st, st2, sty = suffix(y), suffix(t), suffix(t * t), suffix(t * y)
+    s1 = suffix(y)
     total = float(np.sum(y * y))
     if kind == "step":
         mag = s1 / n
-        sse = total - s1 * mag
-    elif kind == "ramp":
-        t0 = t
-        num = sty - t0 * s1
-        den = st2 - 2.0 * t0 * st + n * t0 * t0
+        return mag, total - s1 * mag
+    if kind == "ramp":
+        st, st2, sty = suffix(t), suffix(t * t), suffix(t * y)
+        num = sty - t * s1
+        den = st2 - 2.0 * t * st + n * t * t
         with np.errstate(divide="ignore", invalid="ignore"):
             mag = np.where(den > 0, num / den, 0.0)
-        sse = total - mag * num
-    else:
-        raise ValueError(f"fit_change fits a step or a ramp, not {kind!r}")
+        return mag, total - mag * num
+    raise ValueError(f"a change is fitted as a step or a ramp, not {kind!r}")
+
+
+def fit_change(
+    t: FloatArray, y: FloatArray, kind: str, *, onset_s: float | None = None
+) -> tuple[float, float, float]:
+    """Least-squares change point: y = 0 before t0, then b (step) or r (t - t0) (ramp).
+
+    Every epoch is tried as t0 (:func:`change_curves`), unless ``onset_s`` fixes it; an onset
+    leaves at least :data:`MIN_TAIL_S` of flight. Returns (t0, magnitude, residual sum of
+    squares).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(y)
+    t, y = t[ok], y[ok]
+    mag, sse = change_curves(t, y, kind)
     if onset_s is not None:
         j = int(min(np.searchsorted(t, onset_s), len(t) - 1))
         return float(t[j]), float(mag[j]), float(sse[j])
@@ -358,7 +379,7 @@ def refine_onset(
     refitted at the best onset. ``log`` and ``model`` are the flight and model the
     hypothesis was estimated on.
     """
-    if h.kind not in ("step", "ramp"):
+    if h.kind not in ("step", "ramp") or h.sensor not in SENSORS:
         return h
     s = SENSORS.index(h.sensor)
     opts = replace(options, keep_covariance=False)

@@ -31,6 +31,7 @@ from navhealth.flightlog.log import FlightLog
 from navhealth.sensor_model import SENSORS, SensorModel
 
 from .decision import STATES, UnitDecision, sensor_state
+from .gnss_hypotheses import GNSS_KINDS, gnss_drift, gnss_hypothesis
 from .hypotheses import FaultHypothesis, estimate_hypothesis, refine_onset
 from .sensors import SensorSeries, sensor_series
 
@@ -127,6 +128,13 @@ class Isolation:
     #: sensors still out of tolerance whose own hypothesis gained too little (their gains)
     unexplained: dict[str, float] = field(default_factory=dict)
 
+    def aiding_fault(self) -> tuple[FaultHypothesis, str | None] | None:
+        """The GNSS fault found, with the primary it is secondary to (None when it is one)."""
+        for k, h in enumerate(self.faults):
+            if h.sensor == "gnss":
+                return h, (self.faults[0].sensor if k > 0 else None)
+        return None
+
 
 def isolate_faults(
     log: FlightLog,
@@ -138,6 +146,7 @@ def isolate_faults(
     window_s: float,
     step_s: float,
     max_faults: int = MAX_FAULTS,
+    gnss: bool = True,
 ) -> Isolation:
     """Find the faults one by one, each re-testing the others with the previous ones modelled.
 
@@ -150,6 +159,11 @@ def isolate_faults(
     cleared by that fault; the ones still out are candidates of the next step, until none is
     left or ``max_faults`` are accepted. A candidate whose hypothesis run diverges scores
     -inf; when the current flight's own run diverges, the search stops.
+
+    With ``gnss``, the GNSS is a candidate too when its position and velocity channels
+    disagree (:func:`gnss_hypotheses.gnss_drift`): the better of a velocity bias and a
+    position drift competes with the IMU sensors' hypotheses, and needs a gain of
+    ``SECONDARY_MIN_GAIN`` even as the primary (it has no F_S of its own out of tolerance).
     """
     iso = Isolation()
     cur_log, cur_model = log, model
@@ -158,10 +172,13 @@ def isolate_faults(
     # a later step's candidates were out of tolerance to begin with: a violation that only
     # appears once a fault is modelled is that model's residual, not a fault of its own
     first_hit = set(_hit(series, thresholds))
+    # the GNSS channels disagreeing with each other: a GNSS candidate at every step
+    drift = gnss_drift(log) if gnss else None
     while len(iso.faults) < max_faults:
         done = {f.sensor for f in iso.faults}
         hit = [s for s in _hit(current, thresholds) if s not in done and s in first_hit]
-        if not hit:
+        with_gnss = drift is not None and "gnss" not in done
+        if not hit and not with_gnss:
             break
         try:
             base = innovation_loglik(run_forward(cur_log, cur_model, opts))
@@ -179,10 +196,31 @@ def isolate_faults(
                 scores[s] = -math.inf
                 continue
             hyps[s], scores[s] = h, h.loglik_gain
+        if with_gnss:
+            assert drift is not None
+            for kind in GNSS_KINDS:
+                try:
+                    h = gnss_hypothesis(
+                        cur_log, cur_model, opts, drift, kind, base_loglik=base,
+                        loglik=innovation_loglik,
+                    )  # fmt: skip
+                except ValueError:
+                    continue
+                if "gnss" not in hyps or h.loglik_gain > scores["gnss"]:
+                    if "gnss" in hyps:
+                        h.runner_up_gain = scores["gnss"]
+                    hyps["gnss"], scores["gnss"] = h, h.loglik_gain
+                else:
+                    hyps["gnss"].runner_up_gain = h.loglik_gain
         iso.scores.append(scores)
         if not hyps:
             break
         best = max(hyps, key=lambda s: scores[s])
+        if best == "gnss" and scores[best] < SECONDARY_MIN_GAIN:
+            drift = None  # the channels' disagreement explains too little: not a GNSS fault
+            if len(hyps) == 1:
+                break
+            best = max((s for s in hyps if s != "gnss"), key=lambda s: scores[s])
         if iso.faults and scores[best] < SECONDARY_MIN_GAIN:
             # still out of tolerance, but no fault of their own explains it better than the
             # residual of the faults already modelled
@@ -232,17 +270,24 @@ def apply_isolation(
     worst = max((d.state for d in hit), key=STATES.index, default="failed")
     for step, scores in enumerate(iso.scores):
         for s, gain in scores.items():
+            if s not in decisions:
+                continue
             decisions[s].evidence.append(
                 {"statistic": "fault-hypothesis log-likelihood gain", "value": gain, "step": step}
             )
     first = iso.scores[0]
     ranked = sorted(first.values(), reverse=True)
-    p = decisions[primary]
-    p.state = worst if p.state != "serviceable" else p.state
-    if len(ranked) >= 2 and ranked[0] - ranked[1] < ambiguous_gap:
-        runner = max((s for s in first if s != primary), key=lambda s: first[s])
-        p.ambiguous = decisions[runner].ambiguous = True
+    if primary in decisions:
+        p = decisions[primary]
+        p.state = worst if p.state != "serviceable" else p.state
+        if len(ranked) >= 2 and ranked[0] - ranked[1] < ambiguous_gap:
+            runner = max((s for s in first if s != primary), key=lambda s: first[s])
+            p.ambiguous = True
+            if runner in decisions:
+                decisions[runner].ambiguous = True
     for k, h in enumerate(iso.faults):
+        if h.sensor not in decisions:  # the GNSS: see :meth:`Isolation.aiding_fault`
+            continue
         if k > 0:
             _secondary(decisions, h.sensor, iso.series[k - 1][h.sensor], thresholds, step_s,
                        primary, [f.sensor for f in iso.faults[:k]])  # fmt: skip
