@@ -3,6 +3,8 @@ identification reasons and insufficient-data reasons; unknown forms stay as writ
 
 from __future__ import annotations
 
+import re
+
 from navhealth.dashboard.i18n import state_name
 from navhealth.dashboard.report_words import (
     advisory_text,
@@ -62,3 +64,29 @@ def test_reasons_in_russian():
         )
         == "gnss_vel_n: обновлений 31, меньше 120 (4 окна по N = 30), нужных правилу «неисправен»"
     )
+
+
+def test_tolerance_warnings_in_russian():
+    """Every form of the report's tolerance warnings (diagnostics.tolerances) has Russian."""
+    from navhealth.dashboard.report_words import warning_text
+    from navhealth.diagnostics.profile import FlightProfile
+    from navhealth.diagnostics.tolerances import tolerances_for
+    from navhealth.sensor_model import preset
+
+    mid = preset("mid-grade")
+    warnings = [
+        *tolerances_for(mid, FlightProfile(400.0, 1.0, "helicopter"))["warnings"],
+        *tolerances_for(mid.with_taus({"gyro_x": 900.0}), FlightProfile(100.0, 10.0))["warnings"],
+    ]
+    assert len(warnings) == 4
+    for w in warnings:
+        assert warning_text(w, "en") == w
+        ru = warning_text(w, "ru")
+        assert ru.startswith("допуски (поставляемая калибровка"), ru
+        # as the page check counts them: tokens with digits (fingerprints) or "-" are names
+        tokens = re.findall(r"[\w\-]+", ru)
+        words = [x for x in tokens if re.fullmatch(r"[A-Za-z]{2,}", x)]
+        assert not words, (w, ru)
+    assert "ГНСС 1 Гц, а допуски откалиброваны при 10 Гц" in warning_text(warnings[0], "ru")
+    odd = "tolerances (model) not calibrated for this flight: the moon was full"
+    assert warning_text(odd, "ru").endswith("the moon was full")  # unknown form kept as written

@@ -19,7 +19,7 @@ from .figure_words import translate_figure
 from .figures import flight_figures, series_from_stored
 from .flight_queries import flight_view
 from .i18n import state_name, translator
-from .report_words import advisory_text, identification_reason, insufficient_reason
+from .report_words import advisory_text, identification_reason, insufficient_reason, warning_text
 from .web import Page, current_page, error_page, render, secure, to_login
 
 router = APIRouter(include_in_schema=False)
@@ -54,6 +54,7 @@ def flight_page(flight_id: str, request: Request, session: deps.DbSession) -> Re
     view["insufficient_reasons"] = [
         insufficient_reason(r, lang) for r in report.get("insufficient_data_reasons") or []
     ]
+    view["warnings"] = [warning_text(str(w), lang) for w in report.get("warnings") or []]
     view["advisories"] = [
         {**a, "text": advisory_text(str(a.get("text", "")), lang, state)}
         for a in report.get("advisories") or []

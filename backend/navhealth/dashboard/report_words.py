@@ -12,7 +12,7 @@ from __future__ import annotations
 import re
 from collections.abc import Callable
 
-__all__ = ["advisory_text", "identification_reason", "insufficient_reason"]
+__all__ = ["advisory_text", "identification_reason", "insufficient_reason", "warning_text"]
 
 _AXIS_RU = {"Accelerometer": "Акселерометр", "Gyro": "Гироскоп"}
 _ADVISORY = re.compile(
@@ -82,7 +82,63 @@ _INSUFFICIENT: list[tuple[re.Pattern[str], str]] = [
 ]  # fmt: skip
 
 
-def _by_patterns(text: str, table: list[tuple[re.Pattern[str], str]]) -> str | None:
+_Repl = str | Callable[[re.Match[str]], str]
+#: the report's ``warnings`` (diagnostics.tolerances / diagnostics.profile write them)
+_WARNING = re.compile(
+    r"^tolerances \((?P<source>.+?)\) not calibrated for this flight: (?P<why>.*)$"
+)
+_SOURCES: list[tuple[re.Pattern[str], str]] = [
+    (re.compile(r"^model$"), "модели"),
+    (re.compile(r"^cached calibration (.+)$"), r"калибровка из кэша \1"),
+    (re.compile(r"^packaged calibration for preset (.+)$"), r"поставляемая калибровка пресета \1"),
+    (re.compile(r"^packaged mid-grade calibration$"), "поставляемая калибровка mid-grade"),
+]
+_DEPARTURES: list[tuple[re.Pattern[str], _Repl]] = [
+    (re.compile(r"^GNSS at (\S+) Hz; tolerances calibrated at (\S+) Hz$"),
+     r"ГНСС \1 Гц, а допуски откалиброваны при \2 Гц"),
+    (re.compile(r"^IMU at (\S+) Hz; tolerances calibrated at (\S+) Hz$"),
+     r"БИНС \1 Гц, а допуски откалиброваны при \2 Гц"),
+    (re.compile(r"^a (\S+) flight; tolerances calibrated on (\S+) flights$"),
+     lambda m: f"полёт класса «{_kind_ru(m[1])}», а допуски откалиброваны на полётах класса "
+               f"«{_kind_ru(m[2])}»"),
+    (re.compile(r"^the sensor model differs from the one the tolerances were calibrated for "
+                r"\((\S+) vs (\S+): a tuned or edited model needs its own calibration\)$"),
+     r"модель датчиков не та, для которой откалиброваны допуски (\1 и \2: настроенной "
+     r"или изменённой модели нужна своя калибровка)"),
+    (re.compile(r"^the tolerances do not record the sensor model they were calibrated for$"),
+     "в допусках не записано, для какой модели датчиков они откалиброваны"),
+    (re.compile(r"^the tolerances do not record the profile and model they were calibrated "
+                r"for$"),
+     "в допусках не записано, для какого профиля и модели они откалиброваны"),
+]  # fmt: skip
+
+
+_KINDS_RU = {
+    "maneuvering": "манёвренный",
+    "transport": "транспортный",
+    "fast-jet": "скоростной реактивный",
+    "fast_jet": "скоростной реактивный",
+    "helicopter": "вертолётный",
+}
+
+
+def _kind_ru(kind: str) -> str:
+    return _KINDS_RU.get(kind, kind)
+
+
+def warning_text(text: str, lang: str) -> str:
+    """One of the report's ``warnings`` in ``lang`` (unknown forms shown as written)."""
+    if lang != "ru":
+        return text
+    m = _WARNING.match(text)
+    if m is None:
+        return text
+    source = _by_patterns(m["source"], _SOURCES) or m["source"]
+    why = _by_patterns(m["why"], _DEPARTURES) or m["why"]
+    return f"допуски ({source}) откалиброваны не для этого полёта: {why}"
+
+
+def _by_patterns(text: str, table: list[tuple[re.Pattern[str], _Repl]]) -> str | None:
     for pattern, repl in table:
         if pattern.match(text):
             return pattern.sub(repl, text)

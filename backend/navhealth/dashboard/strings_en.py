@@ -180,6 +180,9 @@ EN: dict[str, str | tuple[str, ...]] = {
     "insufficient_data": "insufficient data",
     "insufficient_title": "the flight gave some statistic too little data to judge its unit: "
     "a serviceable state here means little",
+    "tolerance_warning": "Tolerances",
+    "tolerance_warning_title": "the verdicts below were judged with tolerances not calibrated "
+    "for this flight; run a calibration for its profile",
     "severity_high": "high",
     "severity_medium": "medium",
     "severity_info": "info",
