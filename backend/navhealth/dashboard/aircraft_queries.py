@@ -155,7 +155,9 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
     report = _latest_report(session, aircraft.id)
     model = _current_model(session, aircraft, report)
     events = maintenance_times(session, [aircraft.id])[aircraft.id]
-    markers_imu, markers_gnss, maint_by_sensor = [], [], {}
+    markers_imu: list[dict[str, Any]] = []
+    markers_gnss: list[dict[str, Any]] = []
+    maint_by_sensor: dict[str | None, list[dict[str, Any]]] = {}
     for e in events:
         h = round(hours_at(flights, e["at"]), 4)
         if e["kind"] == "replacement":

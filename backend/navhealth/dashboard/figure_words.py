@@ -64,22 +64,26 @@ def translate_text(text: str, lang: str, state: Callable[[str | None], str]) -> 
     if lang != "ru" or not text:
         return text
     for pattern, template in _RU:
-        m = pattern.match(text)
-        if m is None:
-            continue
-
-        def field(f: re.Match[str], m: re.Match[str] = m) -> str:
-            kind, g = f.group(1), m.group(int(f.group(2)))
-            if kind == "state":
-                return state(g)
-            if kind == "unit":
-                return _unit(g)
-            if kind == "text":
-                return translate_text(g, lang, state)
-            return g
-
-        return _FIELD.sub(field, template)
+        found = pattern.match(text)
+        if found is not None:
+            return _fill(template, found, lang, state)
     return text
+
+
+def _fill(template: str, m: re.Match[str], lang: str, state: Callable[[str | None], str]) -> str:
+    """``template`` with its ``{N}`` / ``{kind:N}`` fields from the groups of ``m``."""
+
+    def field(f: re.Match[str]) -> str:
+        kind, g = f.group(1), m.group(int(f.group(2)))
+        if kind == "state":
+            return state(g)
+        if kind == "unit":
+            return _unit(g)
+        if kind == "text":
+            return translate_text(g, lang, state)
+        return g
+
+    return _FIELD.sub(field, template)
 
 
 def translate_figure(fig: dict[str, Any], lang: str, state: Callable[[str | None], str]) -> dict:

@@ -92,7 +92,7 @@ def mark_insufficient(
     need = channel_needs(N)
     for name, entry in channels.items():
         n = entry.get("n_updates")
-        entry["insufficient_data"] = not _finite(n) or n < need
+        entry["insufficient_data"] = not (_finite(n) and float(n) >= need)  # type: ignore[arg-type]
         if entry["insufficient_data"]:
             reasons.append(
                 f"{name}: {n or 0} updates, fewer than the {need} ({FAILED_WINDOWS} windows of "
