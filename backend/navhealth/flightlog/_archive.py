@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import BinaryIO
 
 from ._collect import Collector
-from ._zipguard import directory_problem
+from ._zipguard import ZipLimitError, directory_problem, read_member
 from .limits import Limits
 
 MANIFEST = "manifest.json"
@@ -155,33 +155,21 @@ def _read(zf: zipfile.ZipFile, limits: Limits, out: Collector) -> dict[str, byte
 def _read_bounded(
     zf: zipfile.ZipFile, info: zipfile.ZipInfo, limits: Limits, budget: int, out: Collector
 ) -> bytes | None:
-    """Decompress one member, stopping as soon as it outgrows any limit (lying headers)."""
+    """Decompress one member within the limits (:func:`_zipguard.read_member`), as a problem
+    of the log instead of an exception."""
     name = info.filename
     limit = limits.max_manifest_bytes if name == MANIFEST else limits.max_member_bytes
-    cap = min(
-        limit, budget, max(limits.ratio_min_bytes, int(limits.max_ratio * info.compress_size))
-    )
-    chunks: list[bytes] = []
-    size = 0
     try:
-        with zf.open(info) as fh:
-            while True:
-                chunk = fh.read(min(_CHUNK, cap + 1 - size))
-                if not chunk:
-                    break
-                chunks.append(chunk)
-                size += len(chunk)
-                if size > cap:
-                    out.add(
-                        name,
-                        f"member expands beyond {cap} bytes while being read "
-                        "(size or compression-ratio limit; the ZIP header understates it)",
-                    )
-                    return None
+        blob = read_member(zf, info, limits, budget, member_limit=limit)
+    except ZipLimitError as exc:
+        out.add(name, f"{exc.message} (the ZIP header understates it)")
+        return None
     except _ZIP_ERRORS as exc:
         out.add(name, f"corrupt member ({exc})")
         return None
-    if size != info.file_size:
-        out.add(name, f"member holds {size} bytes but the ZIP directory declares {info.file_size}")
+    if len(blob) != info.file_size:
+        out.add(
+            name, f"member holds {len(blob)} bytes but the ZIP directory declares {info.file_size}"
+        )
         return None
-    return b"".join(chunks)
+    return blob

@@ -140,9 +140,16 @@ def check_declared(infos: list[zipfile.ZipInfo], limits: Limits) -> None:
 
 
 def read_member(
-    zf: zipfile.ZipFile, info: zipfile.ZipInfo, limits: Limits, budget: int | None = None
+    zf: zipfile.ZipFile,
+    info: zipfile.ZipInfo,
+    limits: Limits,
+    budget: int | None = None,
+    member_limit: int | None = None,
 ) -> bytes:
     """The member's bytes, decompressed within the limits (see the module docstring).
+
+    ``member_limit`` replaces ``limits.max_member_bytes`` for this member (the manifest's own
+    smaller limit); reading stops as soon as the member outgrows any limit (lying headers).
 
     Raises
     ------
@@ -150,7 +157,7 @@ def read_member(
         The member expands beyond its limit (the message names the limit).
     """
     cap = min(
-        limits.max_member_bytes,
+        limits.max_member_bytes if member_limit is None else member_limit,
         limits.max_total_bytes if budget is None else budget,
         max(limits.ratio_min_bytes, int(limits.max_ratio * info.compress_size)),
     )
