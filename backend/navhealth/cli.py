@@ -251,8 +251,9 @@ def _identify_by_likelihood(args: argparse.Namespace, prior, versions: dict):  #
     from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import get_context
 
-    from navhealth.identification import TauLikelihood, tune_by_likelihood, tune_model
-    from navhealth.identification.likelihood import GRID_FACTORS, not_identified
+    from navhealth.identification import TauLikelihood
+    from navhealth.identification.likelihood import GRID_FACTORS
+    from navhealth.identification.unit_model import identify_unit_model
     from navhealth.sensor_model import SENSORS
 
     t0 = time.perf_counter()
@@ -289,38 +290,31 @@ def _identify_by_likelihood(args: argparse.Namespace, prior, versions: dict):  #
             if failed:
                 print(f"  {fid}: left out of the pool ({', '.join(failed)} failed on it)")
 
-        def evaluate(taus, extra):  # noqa: ANN001, ANN202
-            if extra is None and taus == prior_taus:
-                res = [r for _, r in used]  # the first pass
-            else:
-                ex = None if extra is None else {s: [float(v) for v in t] for s, t in extra.items()}
-                res = run_pass([p for p, _ in used], dict(taus), ex, False)
+        def curves(res: list) -> list[dict]:
             return [{s: TauLikelihood.from_json(c) for s, c in r[3].items()} for r in res]
 
-        if used:
-            sigmas = {s: prior.axis(s).bias_sigma for s in SENSORS}
-            ids, _, order, _ = tune_by_likelihood(evaluate, prior_taus, sigmas, k_sd=args.k_sd)
-            if order:
-                print("  adopted one at a time, the others re-identified each time: "
-                      + ", ".join(order))  # fmt: skip
-        else:  # still a complete model, with the reason in its identified block
-            why = "every flight has a failed unit: no healthy flight to identify on"
-            ids = dict.fromkeys(SENSORS, not_identified(why))
+        def refilter(taus: dict, extra: dict | None) -> list[dict]:
+            return curves(run_pass([p for p, _ in used], dict(taus), extra, False))
+
+        # the pooling, refinement and one-at-a-time adoption the service runs too
+        result = identify_unit_model(
+            prior,
+            curves([r for _, r in used]),
+            refilter,
+            flights=[r[0] for _, r in used],
+            excluded=[r[0] for r in first if r[2]],
+            versions=versions,
+            k_sd=args.k_sd,
+        )
+        if result.adopted:
+            print("  adopted one at a time, the others re-identified each time: "
+                  + ", ".join(result.adopted))  # fmt: skip
     except ValueError as exc:
         raise CliError(str(exc)) from None
     finally:
         if pool is not None:
             pool.shutdown()
-    # sigma is held in the likelihood: only tau is adopted
-    tuned, _ = tune_model(
-        prior, ids, flights=[r[0] for _, r in used], versions=versions, k_sd=args.k_sd,
-        adopt_sigma=False,
-    )  # fmt: skip
-    prov = dict(tuned.provenance or {})
-    prov.update(method="likelihood", excluded=[r[0] for r in first if r[2]])
-    data = tuned.to_dict()
-    data["provenance"] = prov
-    return type(tuned).model_validate(data), f"likelihood over {len(used)} flight(s)"
+    return result.model, f"likelihood over {len(used)} flight(s)"
 
 
 def cmd_identify(args: argparse.Namespace) -> int:
