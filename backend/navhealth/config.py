@@ -40,6 +40,10 @@ class Settings(BaseSettings):
     job_stale_s: float = Field(default=120.0, gt=0)
     #: how often the sweeper looks for lost jobs [s]; 0 disables the periodic sweep
     sweep_interval_s: float = 30.0
+    #: queue a likelihood identification of a unit serial once it has this many new healthy
+    #: flight-hours since its last one; 0 (default) only on request (POST .../identify), so the
+    #: demo seeding and the tests do not pay for it
+    identify_after_hours: float = Field(default=0.0, ge=0)
     #: signing key for session cookies and CSRF tokens (set it in production)
     secret_key: str = "dev-insecure-change-me"
     session_cookie: str = "navhealth_session"

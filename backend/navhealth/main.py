@@ -126,11 +126,13 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
 
     from navhealth.accounts.endpoints import router as accounts_router
     from navhealth.fleet.endpoints import router as fleet_router
+    from navhealth.fleet.identify_endpoints import router as identify_router
     from navhealth.flights.endpoints import router as flights_router
 
     app.include_router(accounts_router)
     app.include_router(flights_router)
     app.include_router(fleet_router)
+    app.include_router(identify_router)
     from navhealth.dashboard.pages import router as dashboard_router
 
     app.include_router(dashboard_router)  # dashboard pages and static files (issue 6)

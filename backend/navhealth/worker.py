@@ -1,8 +1,10 @@
 """Job runners: the in-server process pool (``NAVHEALTH_QUEUE=local``) and Celery on Redis.
 
-Both run :func:`navhealth.flights.tasks.run_job` with a job id and nothing else. The API
-process owns a :class:`Sweeper` thread that re-sends jobs left behind by a crash, at start
-and every ``NAVHEALTH_SWEEP_INTERVAL_S``.
+Both run :func:`navhealth.flights.tasks.run_job` with a job id and nothing else, and the
+identification jobs of :mod:`navhealth.fleet.identify_tasks`: a step, the per-flight tasks it
+asks for (one pool task each, or a Celery chord whose body is the next step), the step again.
+The API process owns a :class:`Sweeper` thread that re-sends jobs left behind by a crash, at
+start and every ``NAVHEALTH_SWEEP_INTERVAL_S``.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from typing import Any, Protocol
 from sqlalchemy.orm import Session, sessionmaker
 
 from navhealth.config import Settings
+from navhealth.fleet import identify_tasks
 from navhealth.flights import tasks
 
 log = logging.getLogger(__name__)
@@ -28,6 +31,7 @@ class Runner(Protocol):
     name: str
 
     def submit(self, job_id: str) -> None: ...
+    def submit_identification(self, job_id: str) -> None: ...
     def pending(self, job_id: str) -> bool: ...
     def healthy(self) -> tuple[bool, str]: ...
     def close(self) -> None: ...
@@ -46,6 +50,14 @@ def _pool_init(settings_json: str) -> None:
 
 def _pool_run(job_id: str) -> str:
     return tasks.run_job(job_id)
+
+
+def _pool_ident_step(job_id: str) -> identify_tasks.StepOutcome:
+    return identify_tasks.run_step(job_id)
+
+
+def _pool_ident_curve(job_id: str, spec: dict[str, Any]) -> str:
+    return identify_tasks.run_curve(job_id, spec)
 
 
 class LocalRunner:
@@ -122,6 +134,73 @@ class LocalRunner:
         elif fut.result() == "retry":
             self.submit(job_id)
 
+    # identification: the step runs in the pool; its per-flight tasks are pool tasks each, and
+    # the last of them to finish sends the step again. The job id stays in ``_inflight`` until
+    # then, so the sweeper leaves it alone.
+
+    def submit_identification(self, job_id: str) -> None:
+        with self._lock:
+            if self._closed or job_id in self._inflight:
+                return
+            fut, gen = self._submit_pool(_pool_ident_step, job_id)
+            self._inflight[job_id] = gen
+        fut.add_done_callback(lambda f: self._ident_step_done(job_id, gen, f))
+
+    def _submit_pool(self, fn: Any, *args: Any) -> tuple[Future[Any], int]:
+        with self._lock:
+            try:
+                return self._pool.submit(fn, *args), self._generation
+            except BrokenProcessPool:
+                self._rebuild(self._generation)
+                return self._pool.submit(fn, *args), self._generation
+
+    def _ident_step_done(self, job_id: str, generation: int, fut: Future[Any]) -> None:
+        if fut.cancelled():
+            self._release(job_id)
+            return
+        exc = fut.exception()
+        if isinstance(exc, BrokenProcessPool):
+            self._rebuild(generation)
+            self._release(job_id)
+            if identify_tasks.requeue_lost(self.sessions, job_id, "worker process died"):
+                self.submit_identification(job_id)
+            return
+        if exc is not None:
+            self._release(job_id)
+            log.error("identification %s raised in the pool: %r", job_id, exc)
+            identify_tasks.fail_unexpected(self.sessions, job_id, f"{type(exc).__name__}: {exc}")
+            return
+        outcome = fut.result()
+        if outcome.kind != "fanout":
+            self._release(job_id)
+            return
+        left = [len(outcome.specs)]
+        lost = [False]
+
+        def one_done(f: Future[Any], gen: int) -> None:
+            if not f.cancelled() and isinstance(f.exception(), BrokenProcessPool):
+                self._rebuild(gen)
+                lost[0] = True
+            elif not f.cancelled() and f.exception() is not None:
+                log.error("identification task of %s raised: %r", job_id, f.exception())
+            with self._lock:
+                left[0] -= 1
+                last = left[0] == 0
+            if last:
+                self._release(job_id)
+                if not lost[0] or identify_tasks.requeue_lost(
+                    self.sessions, job_id, "worker process died"
+                ):
+                    self.submit_identification(job_id)  # resumes from the stored curves
+
+        for spec in outcome.specs:
+            f, gen = self._submit_pool(_pool_ident_curve, job_id, spec)
+            f.add_done_callback(lambda f, gen=gen: one_done(f, gen))
+
+    def _release(self, job_id: str) -> None:
+        with self._lock:
+            self._inflight.pop(job_id, None)
+
     def healthy(self) -> tuple[bool, str]:
         return (not self._closed, f"local pool of {self.settings.pool_size}")
 
@@ -134,6 +213,8 @@ class LocalRunner:
 # --- Celery ------------------------------------------------------------------------------------
 
 TASK_NAME = "navhealth.run_job"
+IDENT_STEP = "navhealth.identify_step"
+IDENT_CURVE = "navhealth.identify_curve"
 
 
 @lru_cache(maxsize=4)
@@ -142,7 +223,8 @@ def celery_app(broker_url: str, queue: str, max_attempts: int) -> Any:
     from celery import Celery
     from celery.signals import worker_process_init
 
-    app = Celery("navhealth", broker=broker_url)
+    # the result backend carries only the identification chords' counters and small results
+    app = Celery("navhealth", broker=broker_url, backend=broker_url)
     app.conf.update(
         task_default_queue=queue,
         task_serializer="json",
@@ -162,6 +244,22 @@ def celery_app(broker_url: str, queue: str, max_attempts: int) -> Any:
         if outcome == "retry":
             raise self.retry(countdown=min(30, 2 ** (self.request.retries or 0)))
         return outcome
+
+    @app.task(name=IDENT_CURVE, ignore_result=False, acks_late=True)
+    def identify_curve_task(job_id: str, spec: dict[str, Any]) -> str:
+        return identify_tasks.run_curve(job_id, spec)
+
+    @app.task(name=IDENT_STEP)
+    def identify_step_task(job_id: str) -> str:
+        from celery import chord, group
+
+        outcome = identify_tasks.run_step(job_id)
+        if outcome.kind == "fanout":  # one task per flight, then this step again
+            chord(
+                group(identify_curve_task.si(job_id, spec) for spec in outcome.specs),
+                identify_step_task.si(job_id),
+            ).apply_async()
+        return outcome.kind
 
     @worker_process_init.connect(weak=False)
     def _init(**_: Any) -> None:
@@ -184,6 +282,9 @@ class CeleryRunner:
 
     def submit(self, job_id: str) -> None:
         self.app.send_task(TASK_NAME, args=[job_id], queue=self.settings.celery_queue)
+
+    def submit_identification(self, job_id: str) -> None:
+        self.app.send_task(IDENT_STEP, args=[job_id], queue=self.settings.celery_queue)
 
     def pending(self, job_id: str) -> bool:
         return False
@@ -234,12 +335,19 @@ class Sweeper(threading.Thread):
         self.stopped = threading.Event()
 
     def sweep(self, *, startup: bool = False) -> list[str]:
-        return tasks.sweep(
+        all_queued = startup and self.runner.name == "local"
+        sent = tasks.sweep(
             self.sessions,
             self.settings,
             self.runner.submit,
-            all_queued=startup and self.runner.name == "local",
+            all_queued=all_queued,
             skip=self.runner.pending,
+        )
+        submit = getattr(self.runner, "submit_identification", None)  # a test's runner may lack it
+        if submit is None:
+            return sent
+        return sent + identify_tasks.sweep(
+            self.sessions, self.settings, submit, all_queued=all_queued, skip=self.runner.pending
         )
 
     def run(self) -> None:

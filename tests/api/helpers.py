@@ -144,3 +144,56 @@ def wait_job(client, key: str, job_id: str, timeout: float = 120.0, until=("succ
         if time.monotonic() - t0 > timeout:
             raise AssertionError(f"job {job_id} still {body} after {timeout} s")
         time.sleep(0.2)
+
+
+# --- short flights for the likelihood identification (tests/api/test_identification.py) -------
+
+#: accel z: true tau x8 the prior of the manifests, and a bias of 0.5 mg (5x mid-grade's, in
+#: both models: only tau is mis-modelled) that the vertical channel (GNSS height and vertical
+#: velocity) observes well within minutes; at mid-grade's 0.1 mg two 10-minute flights do not
+#: always tell 50 s from 400 s (seeds 121 + 122 did not)
+ID_PRIOR_TAU, ID_TRUE_TAU, ID_ACCEL_Z_SIGMA = 50.0, 400.0, 5e-3
+ID_SERIAL, ID_TAIL = "IMU-ID-1", "ID-0001"
+
+
+def _accel_z_model(tau_s: float):
+    from navhealth.sensor_model import default_model
+
+    model = default_model().with_taus({"accel_z": tau_s})
+    model.axis("accel_z").bias_sigma = ID_ACCEL_Z_SIGMA
+    return model
+
+
+def identification_prior():
+    return _accel_z_model(ID_PRIOR_TAU)
+
+
+def identification_flights(
+    tmp: Path,
+    seeds: tuple[int, ...] = (101, 102),
+    *,
+    tail: str = ID_TAIL,
+    serial: str = ID_SERIAL,
+    true_tau_s: float = ID_TRUE_TAU,
+) -> list[Path]:
+    """10-minute flights (50 Hz IMU, 5 Hz GNSS) of one IMU whose accel z has tau 400 s, with a
+    50 s prior in their manifests (:data:`ID_PRIOR_TAU` ...); ``true_tau_s = ID_PRIOR_TAU``
+    gives correctly modelled flights (nothing to adopt: fewer passes)."""
+    import dataclasses
+
+    from navhealth.flightlog import write_flightlog
+    from navhealth.simulation import simulate_flight
+
+    out = []
+    for n, seed in enumerate(seeds):
+        log = simulate_flight(
+            duration_s=600.0, seed=seed, imu_hz=50.0, gnss_hz=5.0, tail=tail,
+            flight_id=f"{tail}-{seed}", imu_serial=serial,
+            start_utc=f"2026-12-{n + 1:02d}T08:00:00Z",
+            true_model=_accel_z_model(true_tau_s),
+        )  # fmt: skip
+        manifest = dataclasses.replace(log.manifest, sensor_model=identification_prior().to_dict())
+        path = tmp / f"{tail}-{seed}.zip"
+        write_flightlog(path, dataclasses.replace(log, manifest=manifest))
+        out.append(path)
+    return out

@@ -63,12 +63,18 @@ def test_upgrade_from_empty_check_and_step_down_and_back(empty_db):
             "idempotency_keys",
             "flight_series",
             "identified_parameters",
+            "tau_curve_sets",
+            "identification_jobs",
         } <= tables
         script = ScriptDirectory.from_config(cfg)
         prev = script.get_revision(head_revision()).down_revision
         command.downgrade(cfg, "-1")
         assert current_revision(engine) == prev
-        assert "idempotency_keys" not in set(inspect(engine).get_table_names())
+        # the head step (0003, likelihood identification) removes its own tables only
+        assert tables - set(inspect(engine).get_table_names()) == {
+            "tau_curve_sets",
+            "identification_jobs",
+        }
         command.upgrade(cfg, "head")
         assert current_revision(engine) == head_revision()
         command.downgrade(cfg, "base")

@@ -62,3 +62,55 @@ class FlightPage(BaseModel):
 class ReprocessOut(BaseModel):
     tail: str
     jobs: list[str]
+
+
+class IdentificationJobOut(BaseModel):
+    """A likelihood identification of one unit serial and its progress."""
+
+    id: str
+    unit_serial: str
+    tail: str | None = None
+    trigger: str
+    status: str
+    stage: str | None
+    progress: float
+    n_flights: int
+    flight_hours: float
+    passes: int
+    tasks_total: int
+    tasks_done: int
+    attempts: int
+    max_attempts: int
+    error: str | None
+    result: dict[str, Any] | None
+    model_version: str | None
+    created_at: str | None
+    started_at: str | None
+    finished_at: str | None
+
+    @classmethod
+    def of(cls, job: Any, tail: str | None = None) -> IdentificationJobOut:
+        from navhealth.flights.service import iso
+
+        return cls(
+            id=job.id,
+            unit_serial=job.unit_serial,
+            tail=tail,
+            trigger=job.trigger,
+            status=job.status,
+            stage=job.stage,
+            progress=job.progress or 0.0,
+            n_flights=job.n_flights,
+            flight_hours=job.flight_hours,
+            passes=job.passes,
+            tasks_total=job.tasks_total,
+            tasks_done=job.tasks_done,
+            attempts=job.attempts,
+            max_attempts=job.max_attempts,
+            error=job.error,
+            result=job.result,
+            model_version=job.model_version_id,
+            created_at=iso(job.created_at),
+            started_at=iso(job.started_at),
+            finished_at=iso(job.finished_at),
+        )

@@ -1,4 +1,4 @@
-"""Fleet service: aircraft, installed units, the model a flight uses, pooling and tuning."""
+"""Fleet service: aircraft, installed units, the model a flight uses, its model versions."""
 
 from __future__ import annotations
 
@@ -9,11 +9,10 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from navhealth.db import utcnow
 from navhealth.errors import NotFound
-from navhealth.sensor_model import SENSORS, SensorModel, default_model, parse_model
+from navhealth.sensor_model import SensorModel, default_model, parse_model
 
-from .models import Aircraft, PooledIdentification, SensorModelVersion, SensorUnit
+from .models import Aircraft, SensorModelVersion, SensorUnit
 
 log = logging.getLogger(__name__)
 
@@ -167,125 +166,13 @@ def add_model_version(
     return v
 
 
-# --- pooling and tuning ------------------------------------------------------------------------
+# --- tuning ----------------------------------------------------------------------------------
+# The service adopts a tau by the likelihood route only (navhealth.fleet.identify); the ACF of
+# each flight stays in its report and in identified_parameters as a per-flight diagnostic.
 
 
-def _identification_api() -> Any:
-    """The identification library, or None while it is incomplete (pooling is then skipped)."""
-    try:
-        from navhealth import identification as ident
-
-        ident.AcfEstimate, ident.pool, ident.tune_model  # noqa: B018 - probe the API
-    except (ImportError, AttributeError) as exc:
-        log.info("pooled identification skipped: navhealth.identification unavailable (%s)", exc)
-        return None
-    return ident
-
-
-def update_pooling(
-    session: Session,
-    *,
-    org_id: str,
-    aircraft: Aircraft,
-    unit_serial: str,
-    model: SensorModel,
-    flight_id: str,
-    versions: dict[str, str],
-) -> dict[str, Any]:
-    """Pool every stored flight ACF of ``unit_serial`` per sensor, store it, and tune.
-
-    Returns ``{"pooled": [sensors], "new_version": id or None, "skipped": reason or None}``.
-    A new sensor-model version is created when the tuning rules accept a change; the
-    aircraft's next flights use it.
-    """
-    from navhealth.flights.models import IdentifiedParameter
-
-    ident = _identification_api()
-    if ident is None:
-        return {"pooled": [], "new_version": None, "skipped": "identification unavailable"}
-    rows = list(
-        session.scalars(
-            select(IdentifiedParameter).where(
-                IdentifiedParameter.org_id == org_id,
-                IdentifiedParameter.unit_serial == unit_serial,
-            )
-        )
-    )
-    by_sensor: dict[str, list[IdentifiedParameter]] = {}
-    for r in rows:
-        if r.acf:
-            by_sensor.setdefault(r.sensor, []).append(r)
-    pooled: dict[str, Any] = {}
-    for sensor in SENSORS:
-        group = by_sensor.get(sensor, [])
-        if not group:
-            continue
-        acfs = [ident.AcfEstimate.from_json(r.acf) for r in group]
-        # ACFs pool only on one lag grid; flights analysed with another model version were
-        # decimated differently (the grid follows the prior tau): keep the grid holding the
-        # most record time
-        grids: dict[float, list[Any]] = {}
-        for a in acfs:
-            grids.setdefault(round(a.dt_s, 6), []).append(a)
-        acfs = max(grids.values(), key=lambda g: sum(a.T_s for a in g))
-        result = ident.pool(acfs, tau_prior_s=model.axis(sensor).tau_s)
-        block = result.to_json() if result is not None else None
-        row = session.scalar(
-            select(PooledIdentification).where(
-                PooledIdentification.org_id == org_id,
-                PooledIdentification.unit_serial == unit_serial,
-                PooledIdentification.sensor == sensor,
-            )
-        )
-        if row is None:
-            row = PooledIdentification(
-                org_id=org_id,
-                aircraft_id=aircraft.id,
-                unit_serial=unit_serial,
-                sensor=sensor,
-                n_flights=0,
-            )
-            session.add(row)
-        ci = (block or {}).get("tau_ci_s") or [None, None]
-        row.aircraft_id = aircraft.id
-        row.n_flights = len(group)
-        row.tau_s = (block or {}).get("tau_s")
-        row.sigma = (block or {}).get("sigma")
-        row.tau_ci_lo_s, row.tau_ci_hi_s = ci[0], ci[1]
-        row.data = block
-        row.flight_ids = sorted(r.flight_id for r in group)
-        row.updated_at = utcnow()
-        if result is not None:
-            pooled[sensor] = result
-    session.flush()
-    new_version = None
-    if pooled:
-        flights = sorted({r.flight_id for g in by_sensor.values() for r in g})
-        new_model, decisions = ident.tune_model(model, pooled, flights=flights, versions=versions)
-        adopted = [
-            s for s, d in dict(decisions).items() if isinstance(d, dict) and d.get("adopted")
-        ]
-        if adopted:  # the tuning rules accepted a change: the aircraft's next flights use it
-            new_dict = new_model.to_dict()
-            v = add_model_version(
-                session,
-                aircraft=aircraft,
-                model=new_dict,
-                source="tuned",
-                provenance={
-                    "unit_serial": unit_serial,
-                    "flights": flights,
-                    "versions": versions,
-                    "adopted": adopted,
-                },
-                decisions=_jsonable_decisions(decisions),
-                flight_id=flight_id,
-            )
-            new_version = v.id
-    return {"pooled": sorted(pooled), "new_version": new_version, "skipped": None}
-
-
-def _jsonable_decisions(decisions: Any) -> list[Any]:
+def jsonable_decisions(decisions: Any) -> list[Any]:
+    """Tuning decisions (dicts or objects) as a JSON-ready list."""
     out = []
     items = decisions.items() if isinstance(decisions, dict) else enumerate(decisions or [])
     for key, d in items:

@@ -8,7 +8,8 @@
 2. run the cycle while a heartbeat thread refreshes ``heartbeat_at`` and the progress callback
    writes ``stage`` / ``progress``.
 3. *finish* (one transaction): only if the job is still ours, replace the flight's results,
-   mark the job ``succeeded``; pooling and tuning run in a savepoint of the same transaction.
+   mark the job ``succeeded``; an identification of the serial may be queued in a savepoint
+   (``NAVHEALTH_IDENTIFY_AFTER_HOURS``), never run here.
 
 A deterministic failure (invalid log, ``ValueError`` from the cycle) fails the job at once
 with its reason; anything else is retried until ``max_attempts``. The sweeper re-sends jobs
@@ -235,25 +236,27 @@ def _finish(ctx: WorkerContext, job_id: str, token: str, out: dict[str, Any]) ->
             model_source=out["source"],
             model_version_id=out["version_id"],
         )
-        aircraft = s.get_one(fleet.Aircraft, flight.aircraft_id)
-        try:
-            with s.begin_nested():
-                pooling = fleet.update_pooling(
-                    s,
-                    org_id=flight.org_id,
-                    aircraft=aircraft,
-                    unit_serial=flight.imu_serial or flight.tail,
-                    model=out["model"],
-                    flight_id=flight.id,
-                    versions=out["doc"].get("versions") or {},
-                )
-        except Exception:
-            log.exception("pooling after job %s failed; results kept", job_id)
-            pooling = {"skipped": "pooling raised"}
+        # the likelihood identification never runs here: a separate job, queued once the serial
+        # has NAVHEALTH_IDENTIFY_AFTER_HOURS new healthy flight-hours (0: only on request)
+        if ctx.settings.identify_after_hours > 0 and not (out["doc"].get("summary") or {}).get(
+            "failed"
+        ):
+            from navhealth.fleet import identify
+
+            try:
+                with s.begin_nested():
+                    identify.queue_after_flight(
+                        s,
+                        flight=flight,
+                        after_hours=ctx.settings.identify_after_hours,
+                        max_attempts=ctx.settings.max_attempts,
+                    )
+            except Exception:
+                log.exception("queueing the identification after job %s failed", job_id)
         job.status, job.stage, job.progress = "succeeded", "done", 1.0
         job.finished_at = utcnow()
         job.duration_s = out["seconds"]
-        job.error = f"pooling skipped: {pooling['skipped']}" if pooling.get("skipped") else None
+        job.error = None
     return True
 
 

@@ -1,0 +1,177 @@
+"""Likelihood identification in the service, per unit serial, on short flights.
+
+Two 10-minute flights of one IMU whose accel z has a true tau of 400 s against a prior (in the
+manifests) of 50 s, x8, with a 0.5 mg bias the vertical channel (GNSS height and vertical
+velocity at 5 Hz) observes well, so the innovation likelihood tells 50 s from 400 s on 20
+minutes of data (tests/api/helpers.py, identification_flights). Uploads -> analyses ->
+POST identify -> per-flight curves stored -> pooled, refined, adopted one at a time -> a new
+model version for the aircraft; and ``navhealth identify`` on the same files gives the same
+model (the one code path, navhealth.identification.unit_model).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import pytest
+from sqlalchemy import select
+
+from navhealth.db import make_engine, make_sessionmaker
+from navhealth.sensor_model import SENSORS
+
+from .helpers import ID_PRIOR_TAU as PRIOR_TAU
+from .helpers import ID_SERIAL as SERIAL
+from .helpers import ID_TAIL as TAIL
+from .helpers import ID_TRUE_TAU as TRUE_TAU
+from .helpers import auth, identification_flights, identification_prior, make_org, upload, wait_job
+
+_prior = identification_prior
+
+
+@pytest.fixture(scope="module")
+def flight_files(tmp_path_factory) -> list[Path]:
+    return identification_flights(tmp_path_factory.mktemp("ident"))
+
+
+def _wait_ident(client, key, job_id, timeout=240.0):
+    seen = []
+    t0 = time.monotonic()
+    while True:
+        r = client.get(f"/api/v1/identification-jobs/{job_id}", headers=auth(key))
+        assert r.status_code == 200, r.text
+        body = r.json()
+        seen.append((body["progress"], body["stage"], body["tasks_done"], body["tasks_total"]))
+        if body["status"] in ("succeeded", "failed"):
+            return body, seen
+        assert time.monotonic() - t0 < timeout, body
+        time.sleep(0.3)
+
+
+@pytest.fixture(scope="module")
+def identified(service, flight_files):
+    """The service's loop over the two flights: (client, settings, key, job, seconds)."""
+    client, settings = service
+    _, key = make_org(settings.database_url, scopes=("upload", "read"))
+    for path in flight_files:
+        ids = upload(client, key, path.read_bytes()).json()
+        assert wait_job(client, key, ids["job"])["status"] == "succeeded"
+    t0 = time.perf_counter()
+    r = client.post(f"/api/v1/units/{SERIAL}/identify", headers=auth(key))
+    assert r.status_code == 202, r.text
+    job, seen = _wait_ident(client, key, r.json()["id"])
+    return client, settings, key, job, seen, time.perf_counter() - t0
+
+
+def test_service_stores_curves_pools_and_adopts_the_mis_modelled_accel(identified):
+    from navhealth.fleet.identify import GRID, filter_model_hash
+    from navhealth.fleet.models import TauCurveSet
+
+    client, settings, key, job, seen, seconds = identified
+    assert job["status"] == "succeeded", job
+    assert job["n_flights"] == 2 and job["passes"] >= 2 and job["tasks_done"] == job["tasks_total"]
+    # progress was visible while it ran, and it is listed with the organisation's jobs
+    assert any(0 < p < 1 and done < total for p, _, done, total in seen), seen
+    assert any(stage and stage.startswith("pass 1: first pass") for _, stage, *_ in seen)
+    listed = client.get("/api/v1/identification-jobs", headers=auth(key)).json()
+    assert [j["id"] for j in listed] == [job["id"]] and listed[0]["progress"] == 1.0
+    # the first pass of each flight: six sensors on the six-point grid under the prior
+    engine = make_engine(settings.database_url)
+    try:
+        with make_sessionmaker(engine)() as s:
+            rows = list(s.scalars(select(TauCurveSet).where(TauCurveSet.unit_serial == SERIAL)))
+    finally:
+        engine.dispose()
+    first = [r for r in rows if r.request == GRID and r.model_hash == filter_model_hash(_prior())]
+    assert len(first) == 2 and len(rows) == job["tasks_total"]
+    for r in first:
+        assert set(r.curves) == set(SENSORS)
+        assert r.curves["accel_z"]["schema"] == "navhealth.tau-likelihood/1"
+        assert r.curves["accel_z"]["taus_s"][2] == PRIOR_TAU
+    # adopted: accel z moved from 50 s most of the way to its true 400 s
+    res = job["result"]
+    assert "accel_z" in res["adopted"] and res["adoption_order"][0] == "accel_z"
+    assert TRUE_TAU / 2 < res["taus_s"]["accel_z"] < TRUE_TAU * 2
+    assert res["model_version"] == 1 and job["model_version"]
+    detail = client.get(f"/api/v1/aircraft/{TAIL}", headers=auth(key)).json()
+    assert detail["model_version"] == 1
+    info = client.get(f"/api/v1/aircraft/{TAIL}/sensors/accel_z/model", headers=auth(key))
+    assert info.status_code == 200, info.text
+    print(f"service identification of 2 x 600 s: {seconds:.1f} s, {job['tasks_total']} tasks")
+
+
+def test_cli_gives_the_same_model_from_the_same_files(identified, flight_files, tmp_path):
+    from navhealth.cli import main
+
+    _, _, _, job, _, _ = identified
+    prior = tmp_path / "prior.json"
+    prior.write_text(json.dumps(_prior().to_dict()))
+    out = tmp_path / "tuned.json"
+    t0 = time.perf_counter()
+    args = ["identify", *map(str, flight_files), "--model", str(prior), "--out", str(out)]
+    assert main([*args, "--jobs", "1"]) == 0
+    print(f"navhealth identify on the same files: {time.perf_counter() - t0:.1f} s")
+    cli = json.loads(out.read_text())
+    adopted = sorted(s for s, e in cli["identified"].items() if e["adopted"])
+    assert adopted == job["result"]["adopted"]
+    for s in SENSORS:
+        kind, ax = s.split("_")
+        assert cli[kind][ax]["tau_s"] == pytest.approx(job["result"]["taus_s"][s], rel=0.01), s
+
+
+def test_a_second_pass_resumes_from_the_stored_curves(identified):
+    client, _, key, job, _, _ = identified
+    t0 = time.perf_counter()
+    r = client.post(f"/api/v1/units/{SERIAL}/identify", headers=auth(key))
+    assert r.status_code == 202 and r.json()["id"] != job["id"]
+    again, _ = _wait_ident(client, key, r.json()["id"])
+    # every curve it needs is stored: no flight re-filtered, the same taus, no new version
+    assert again["status"] == "succeeded" and again["tasks_total"] == 0, again
+    assert again["result"]["taus_s"] == job["result"]["taus_s"]
+    assert again["result"]["model_version"] is None
+    assert time.perf_counter() - t0 < 30
+
+
+def test_identify_needs_the_right_and_the_organisation(identified):
+    client, settings, _, _, _, _ = identified
+    _, reader = make_org(settings.database_url, scopes=("read",))
+    _, other = make_org(settings.database_url, scopes=("upload", "read"))
+    r = client.post(f"/api/v1/units/{SERIAL}/identify", headers=auth(other))
+    assert r.status_code == 404 and SERIAL in r.text
+    assert client.post(f"/api/v1/units/{SERIAL}/identify", headers=auth(reader)).status_code == 403
+    assert (
+        client.get(f"/api/v1/units/{SERIAL}/identification-jobs", headers=auth(other)).status_code
+        == 404
+    )
+
+
+def test_new_healthy_hours_queue_an_identification(tmp_path, flight_files, warm_numba):
+    """NAVHEALTH_IDENTIFY_AFTER_HOURS: a flight that brings the serial to 0.15 new healthy
+    flight-hours queues a job after its analysis (not inside it), which the sweeper sends."""
+    from fastapi.testclient import TestClient
+
+    from navhealth.main import create_app
+
+    from .helpers import new_database, service_settings
+
+    url, drop = new_database("sqlite", tmp_path)
+    settings = service_settings(url, tmp_path / "data", identify_after_hours=0.15)
+    _, key = make_org(url)
+    try:
+        with TestClient(create_app(settings)) as client:
+            ids = upload(client, key, flight_files[0].read_bytes()).json()
+            analysis = wait_job(client, key, ids["job"])
+            assert analysis["status"] == "succeeded"
+            t0 = time.monotonic()
+            while True:
+                jobs = client.get(f"/api/v1/units/{SERIAL}/identification-jobs",
+                                  headers=auth(key)).json()  # fmt: skip
+                if jobs and jobs[0]["status"] != "queued":
+                    break
+                assert time.monotonic() - t0 < 30, jobs
+                time.sleep(0.2)
+            assert len(jobs) == 1 and jobs[0]["trigger"] == "hours" and jobs[0]["n_flights"] == 1
+            assert jobs[0]["flight_hours"] == pytest.approx(600.0 / 3600.0)
+    finally:
+        drop()
