@@ -143,7 +143,10 @@
     if (pb) pb.addEventListener("click", function () { window.print(); });
     wireUpload();
     var jt = document.getElementById("jobs-table");
-    if (jt && jt.dataset.refresh === "1") setTimeout(function () { location.reload(); }, 3000);
+    var it = document.getElementById("identification-jobs-table");
+    if ((jt && jt.dataset.refresh === "1") || (it && it.dataset.refresh === "1")) {
+      setTimeout(function () { location.reload(); }, 3000);
+    }
     window.addEventListener("beforeprint", function () {
       document.querySelectorAll("details").forEach(function (d) { d.open = true; });
       drawAll();

@@ -28,6 +28,7 @@ from .helpers import ID_TRUE_TAU as TRUE_TAU
 from .helpers import auth, identification_flights, identification_prior, make_org, upload, wait_job
 
 _prior = identification_prior
+PASSWORD = "identify-pw-1"
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +54,9 @@ def _wait_ident(client, key, job_id, timeout=240.0):
 def identified(service, flight_files):
     """The service's loop over the two flights: (client, settings, key, job, seconds)."""
     client, settings = service
-    _, key = make_org(settings.database_url, scopes=("upload", "read"))
+    _, key = make_org(
+        settings.database_url, scopes=("upload", "read"), users={"id-eng": (PASSWORD, "engineer")}
+    )
     for path in flight_files:
         ids = upload(client, key, path.read_bytes()).json()
         assert wait_job(client, key, ids["job"])["status"] == "succeeded"
@@ -96,8 +99,10 @@ def test_service_stores_curves_pools_and_adopts_the_mis_modelled_accel(identifie
     assert res["model_version"] == 1 and job["model_version"]
     detail = client.get(f"/api/v1/aircraft/{TAIL}", headers=auth(key)).json()
     assert detail["model_version"] == 1
-    info = client.get(f"/api/v1/aircraft/{TAIL}/sensors/accel_z/model", headers=auth(key))
-    assert info.status_code == 200, info.text
+    info = client.get(f"/api/v1/aircraft/{TAIL}/sensors/accel_z/model", headers=auth(key)).json()
+    assert info["pooled"]["identified"]["method"] == "innovation-likelihood+wilks"
+    assert info["pooled"]["n_flights"] == 2 and info["model"]["tau_s"] == res["taus_s"]["accel_z"]
+    assert info["versions"][-1]["provenance"]["method"] == "likelihood"
     print(f"service identification of 2 x 600 s: {seconds:.1f} s, {job['tasks_total']} tasks")
 
 
@@ -175,3 +180,19 @@ def test_new_healthy_hours_queue_an_identification(tmp_path, flight_files, warm_
             assert jobs[0]["flight_hours"] == pytest.approx(600.0 / 3600.0)
     finally:
         drop()
+
+
+def test_the_jobs_page_lists_the_identification_with_its_progress(identified):
+    import re
+
+    client, _, _, job, _, _ = identified
+    client.cookies.clear()
+    token = re.search(r'name="csrf_token" value="([^"]+)"', client.get("/login").text).group(1)
+    form = {"username": "id-eng", "password": PASSWORD, "csrf_token": token, "next": "/"}
+    r = client.post("/login", data=form, follow_redirects=False)
+    assert r.status_code == 303, r.text
+    page = client.get("/jobs").text
+    client.cookies.clear()
+    table = page[page.index('id="identification-jobs-table"') :]
+    assert job["id"] in table and SERIAL in table and "accel_z" in table
+    assert f"{job['tasks_done']}/{job['tasks_total']}" in table and "100 %" in table

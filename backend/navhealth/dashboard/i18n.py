@@ -124,6 +124,10 @@ _EN = {
     "maintenance": "maintenance",
     "tolerance": "tolerance",
     "no_jobs": "No jobs.",
+    "identification_jobs": "Identification of a unit's model (likelihood, per serial)",
+    "unit_serial": "Unit",
+    "trigger": "Trigger",
+    "flight_tasks": "Flight tasks",
     "none": "none",
     "read_only": "Read-only access: viewers cannot acknowledge or record actions.",
 }
@@ -234,6 +238,10 @@ _RU = {
     "maintenance": "ТО",
     "tolerance": "допуск",
     "no_jobs": "Заданий нет.",
+    "identification_jobs": "Идентификация модели блока (правдоподобие, по серийному номеру)",
+    "unit_serial": "Блок",
+    "trigger": "Причина",
+    "flight_tasks": "Задачи по полётам",
     "none": "нет",
     "read_only": "Доступ только для чтения: наблюдатель не может подтверждать и записывать работы.",
 }

@@ -666,13 +666,19 @@ def jobs_page(request: Request, session: deps.DbSession, status: str | None = No
     page = _page(request, session)
     if page is None:
         return _to_login(request)
+    from navhealth.fleet import identify
+
     rows = queries.jobs_rows(session, org_id=page.user.org_id)
+    ident_rows = identify.job_rows(session, org_id=page.user.org_id)  # per unit serial
     counts: dict[str, int] = {}
-    for r in rows:
+    for r in rows + ident_rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
     if status:
         rows = [r for r in rows if r["status"] == status]
-    return render(request, "jobs.html", page, rows=rows, counts=counts, status=status)
+        ident_rows = [r for r in ident_rows if r["status"] == status]
+    return render(
+        request, "jobs.html", page, rows=rows, ident_rows=ident_rows, counts=counts, status=status
+    )
 
 
 @router.post("/jobs/{job_id}/retry")

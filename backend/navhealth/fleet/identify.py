@@ -299,3 +299,31 @@ def store_pooled(
         row.flight_ids = list(flight_ids)
         row.updated_at = utcnow()
     session.flush()
+
+
+def job_rows(session: Session, *, org_id: str, limit: int = 100) -> list[dict[str, Any]]:
+    """The organisation's identification jobs as rows of the jobs page, newest first."""
+    from navhealth.flights.service import iso
+
+    tails = dict(
+        session.execute(select(Aircraft.id, Aircraft.tail).where(Aircraft.org_id == org_id)).all()
+    )
+    return [
+        {
+            "id": j.id,
+            "tail": tails.get(j.aircraft_id),
+            "unit_serial": j.unit_serial,
+            "trigger": j.trigger,
+            "status": j.status,
+            "progress": j.progress or 0.0,
+            "stage": j.stage,
+            "tasks_done": j.tasks_done,
+            "tasks_total": j.tasks_total,
+            "attempts": j.attempts,
+            "max_attempts": j.max_attempts,
+            "error": j.error,
+            "adopted": (j.result or {}).get("adopted") or [],
+            "created_at": iso(j.created_at),
+        }
+        for j in jobs_of(session, org_id=org_id, limit=limit)
+    ]

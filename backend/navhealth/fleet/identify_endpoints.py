@@ -39,7 +39,8 @@ def identify_unit(
         trigger="engineer",
         max_attempts=app.state.settings.max_attempts,
         created_by=principal.id,
-        dispatch=app.state.runner.submit_identification,
+        # a runner without it (a test's) leaves the job to the sweeper
+        dispatch=getattr(app.state.runner, "submit_identification", None),
     )
     return _out(session, job)
 
