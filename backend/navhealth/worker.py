@@ -171,7 +171,7 @@ class LocalRunner:
             identify_tasks.fail_unexpected(self.sessions, job_id, f"{type(exc).__name__}: {exc}")
             return
         outcome = fut.result()
-        if outcome.kind != "fanout":
+        if outcome.kind != "fanout" or self._closed:  # closed: the sweeper resumes it later
             self._release(job_id)
             return
         left = [len(outcome.specs)]

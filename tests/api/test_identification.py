@@ -191,8 +191,16 @@ def test_the_jobs_page_lists_the_identification_with_its_progress(identified):
     form = {"username": "id-eng", "password": PASSWORD, "csrf_token": token, "next": "/"}
     r = client.post("/login", data=form, follow_redirects=False)
     assert r.status_code == 303, r.text
+    # the aircraft page's button queues an identification of the IMU unit (the same job code)
+    ac_page = client.get(f"/aircraft/{TAIL}").text
+    action = f"/aircraft/{TAIL}/units/{SERIAL}/identify"
+    assert action in ac_page
+    csrf = re.search(r'name="csrf_token" value="([^"]+)"', ac_page).group(1)
+    r = client.post(action, data={"csrf_token": csrf}, follow_redirects=False)
+    assert r.status_code == 303 and r.headers["location"] == "/jobs", r.text
     page = client.get("/jobs").text
     client.cookies.clear()
+    assert page.count("<td>engineer</td>") == 3  # the two API ones and the page's
     table = page[page.index('id="identification-jobs-table"') :]
     assert job["id"] in table and SERIAL in table and "accel_z" in table
     assert f"{job['tasks_done']}/{job['tasks_total']}" in table and "100 %" in table

@@ -95,21 +95,34 @@ def test_killed_pool_process_mid_pass_resumes_from_stored_curves(tmp_path):
         drop()
 
 
-def test_celery_fans_each_pass_out_as_a_chord(celery_env):
+def test_celery_fans_each_pass_out_as_a_chord_and_survives_a_killed_worker(celery_env):
     settings, start_worker, log_path = celery_env
-    start_worker()
+    worker = start_worker()
     _, key = make_org(settings.database_url)
     paths = identification_flights(log_path.parent, (131, 132), true_tau_s=ID_PRIOR_TAU)
     with TestClient(create_app(settings)) as client:
         _upload_all(client, key, paths)
         r = client.post(f"/api/v1/units/{ID_SERIAL}/identify", headers=auth(key))
         assert r.status_code == 202, r.text
-        done = _wait(client, key, r.json()["id"], lambda b: False, step=0.3)
+        job_id = r.json()["id"]
+        # the chord of the first pass: one flight's curves stored, the other's being computed
+        mid = _wait(client, key, job_id, lambda b: b["tasks_done"] >= 1)
+        assert mid["status"] == "running" and mid["tasks_done"] == 1, mid
+        before = _curve_rows(settings.database_url)
+        worker.kill()  # the whole worker, main process and pool child
+        start_worker()  # redelivery (acks_late) or the sweeper's re-sent step resumes the job
+        done = _wait(client, key, job_id, lambda b: False, step=0.3)
         assert done["status"] == "succeeded", (done, log_path.read_text()[-3000:])
+    after = _curve_rows(settings.database_url)
+    for k, v in before.items():  # the curves stored before the kill were kept
+        assert after[k] == v
     text = log_path.read_text()
-    # one task per flight and pass, and the step once per pass plus the last
-    n_curve = text.count("navhealth.identify_curve[") // 2  # received + succeeded lines
-    assert n_curve >= done["tasks_total"] == len(_curve_rows(settings.database_url)), text[-3000:]
-    assert done["tasks_total"] >= 2 and done["result"]["adopted"] == []
-    # a step per pass that fanned out, and the last that finished
-    assert text.count("navhealth.identify_step[") >= 2 * (done["passes"] + 1), text[-3000:]
+    # the flights' tasks ran as separate Celery tasks, and the step once per pass and at the end
+    lines = text.splitlines()
+    n_curve = [ln for ln in lines if "navhealth.identify_curve[" in ln and "succeeded" in ln]
+    assert len(n_curve) >= len(after) >= 2, text[-3000:]
+    n_step = [
+        ln for ln in text.splitlines() if "navhealth.identify_step[" in ln and "received" in ln
+    ]
+    assert len(n_step) >= done["passes"] + 1, text[-3000:]
+    assert done["result"]["adopted"] == [] and done["tasks_done"] == len(after)

@@ -128,6 +128,7 @@ _EN = {
     "unit_serial": "Unit",
     "trigger": "Trigger",
     "flight_tasks": "Flight tasks",
+    "identify_unit": "Identify the model (likelihood)",
     "none": "none",
     "read_only": "Read-only access: viewers cannot acknowledge or record actions.",
 }
@@ -242,6 +243,7 @@ _RU = {
     "unit_serial": "Блок",
     "trigger": "Причина",
     "flight_tasks": "Задачи по полётам",
+    "identify_unit": "Идентифицировать модель (правдоподобие)",
     "none": "нет",
     "read_only": "Доступ только для чтения: наблюдатель не может подтверждать и записывать работы.",
 }

@@ -481,6 +481,34 @@ async def advisory_action(
     return secure(RedirectResponse(f"/aircraft/{quote(tail)}#advisories", status_code=303))
 
 
+@router.post("/aircraft/{tail}/units/{serial}/identify")
+async def identify_unit(
+    tail: str, serial: str, request: Request, session: deps.DbSession
+) -> Response:
+    """An engineer starts the likelihood identification of a unit (as POST .../identify)."""
+    from navhealth.fleet import identify
+
+    page = _page(request, session)
+    if page is None:
+        return _to_login(request)
+    form = await request.form()
+    try:
+        _check_form(request, page, form, "reprocess")
+        identify.create_job(
+            session,
+            org_id=page.user.org_id,
+            serial=serial,
+            trigger="engineer",
+            max_attempts=request.app.state.settings.max_attempts,
+            created_by=page.user.id,
+            dispatch=getattr(request.app.state.runner, "submit_identification", None),
+        )
+    except NavHealthError as exc:
+        session.rollback()
+        return _error(request, page, exc.status, exc.detail)
+    return secure(RedirectResponse("/jobs", status_code=303))
+
+
 # --- flight ------------------------------------------------------------------------------------
 
 
