@@ -63,6 +63,8 @@ def test_upgrade_from_empty_check_and_step_down_and_back(empty_db):
             "idempotency_keys",
             "flight_series",
             "identified_parameters",
+            "tau_curve_sets",
+            "identification_jobs",
         } <= tables
         script = ScriptDirectory.from_config(cfg)
         prev = script.get_revision(head_revision()).down_revision

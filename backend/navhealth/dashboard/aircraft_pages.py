@@ -137,3 +137,31 @@ async def advisory_action(
         session.rollback()
         return error_page(request, page, exc.status, exc.detail)
     return secure(RedirectResponse(f"/aircraft/{quote(tail)}#advisories", status_code=303))
+
+
+@router.post("/aircraft/{tail}/units/{serial}/identify")
+async def identify_unit(
+    tail: str, serial: str, request: Request, session: deps.DbSession
+) -> Response:
+    """An engineer starts the likelihood identification of a unit (as POST .../identify)."""
+    from navhealth.fleet import identify
+
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
+    form = await request.form()
+    try:
+        check_form(request, page, form, "reprocess")
+        identify.create_job(
+            session,
+            org_id=page.user.org_id,
+            serial=serial,
+            trigger="engineer",
+            max_attempts=request.app.state.settings.max_attempts,
+            created_by=page.user.id,
+            dispatch=getattr(request.app.state.runner, "submit_identification", None),
+        )
+    except NavHealthError as exc:
+        session.rollback()
+        return error_page(request, page, exc.status, exc.detail)
+    return secure(RedirectResponse("/jobs", status_code=303))

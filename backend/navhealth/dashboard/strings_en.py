@@ -180,6 +180,11 @@ EN: dict[str, str | tuple[str, ...]] = {
     "insufficient_data": "insufficient data",
     "insufficient_title": "the flight gave some statistic too little data to judge its unit: "
     "a serviceable state here means little",
+    "identification_jobs": "Identification of a unit's model (likelihood, per serial)",
+    "unit_serial": "Unit",
+    "trigger": "Trigger",
+    "flight_tasks": "Flight tasks",
+    "identify_unit": "Identify the model (likelihood)",
     "tolerance_warning": "Tolerances",
     "tolerance_warning_title": "the verdicts below were judged with tolerances not calibrated "
     "for this flight; run a calibration for its profile",
