@@ -90,3 +90,46 @@ def test_tolerance_warnings_in_russian():
     assert "ГНСС 1 Гц, а допуски откалиброваны при 10 Гц" in warning_text(warnings[0], "ru")
     odd = "tolerances (model) not calibrated for this flight: the moon was full"
     assert warning_text(odd, "ru").endswith("the moon was full")  # unknown form kept as written
+
+
+def _english(ru: str) -> list[str]:
+    """Latin words left (acronyms such as GNSS and names with digits or "_" are names)."""
+    tokens = re.findall(r"[\w\-^/]+", ru)
+    return [x for x in tokens if re.fullmatch(r"[A-Za-z]{2,}", x) and not x.isupper()]
+
+
+def test_every_fault_advisory_in_russian():
+    """The advisories the diagnosis writes for each fault kind (diagnostics.advisories), with
+    a second fault and an ambiguous isolation, all rendered in Russian."""
+    from navhealth.diagnostics.advisories import advisories
+    from navhealth.diagnostics.decision import UnitDecision
+
+    faults = [
+        {"kind": "step", "magnitude": 0.0066, "unit": "m/s^2", "magnitude_sigma": 7.0},
+        {"kind": "step", "magnitude": 0.2, "unit": "rad/s", "magnitude_sigma": 2000.0},
+        {"kind": "ramp", "magnitude": 2e-8, "unit": "rad/s^2"},
+        {"kind": "stuck", "magnitude": 0.43, "unit": "m/s^2", "magnitude_sigma": 430.0},
+        {"kind": "noise", "magnitude": 9.9, "unit": "1"},
+        None,
+    ]
+    decisions = {}
+    for i, fault in enumerate(faults):
+        name = ("accel_x", "gyro_y", "gyro_z", "accel_y", "accel_z", "gyro_x")[i]
+        decisions[name] = UnitDecision(
+            unit=name, state="failed" if i % 2 == 0 else "degraded", onset_s=100.0 + i,
+            secondary_to="accel_x" if i == 2 else None, ambiguous=i == 4, fault=fault,
+            evidence=[{"statistic": "F_S", "value": 40.0, "tolerance": 13.0}],
+        )  # fmt: skip
+    for channel in ("velocity", "position"):
+        decisions[f"gnss-{channel}"] = UnitDecision(
+            unit="gnss", state="failed", onset_s=500.0,
+            fault={"kind": "step", "channel": channel, "magnitude": 0.08, "unit": "m/s"},
+        )  # fmt: skip
+    texts = []
+    for key, d in decisions.items():
+        texts += [a["text"] for a in advisories({key.split("-")[0]: d}, imu_serial="I-1",
+                                                  gnss_serial="G-1")]  # fmt: skip
+    assert len(texts) == 8
+    for en in texts:
+        ru = advisory_text(en, "ru", _ru)
+        assert ru != en and not _english(ru), (en, ru)

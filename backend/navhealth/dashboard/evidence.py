@@ -27,8 +27,21 @@ NOTE_KEYS = {
     "explained by an IMU sensor failure": "ev_note_imu_failure",
     "explained by GNSS position glitches in the violation span": "ev_note_gnss_glitches",
 }
-#: "explained by accel_x (smeared through coupling)"
-_SMEARED = re.compile(r"^explained by (?P<other>\w+) \(smeared through coupling\)$")
+#: notes with a name in them (diagnostics.decision, .isolation, cycle) -> i18n key
+NOTE_PATTERNS = [
+    (re.compile(r"^explained by (?P<other>\w+) \(smeared through coupling\)$"),
+     "ev_note_smeared"),
+    (re.compile(r"^explained by (?P<other>\w+): back in tolerance with its fault modelled$"),
+     "ev_note_cleared"),
+    (re.compile(r"^explained by (?P<other>\w+): still out of tolerance with the faults found "
+                r"modelled, but a fault of its own gains too little likelihood$"),
+     "ev_note_unexplained"),
+    (re.compile(r"^still out of tolerance with the fault of (?P<other>[\w, ]+) modelled$"),
+     "ev_note_still_out"),
+    (re.compile(r"^GNSS (?P<other>\w+) channels in error: explains the flight better than any "
+                r"IMU fault$"),
+     "ev_note_gnss_channels"),
+]  # fmt: skip
 #: statistics with words of their own -> i18n key
 STATISTIC_KEYS = {
     "fault-hypothesis log-likelihood gain": "ev_stat_loglik",
@@ -47,6 +60,9 @@ FIELD_KEYS = {
     "estimate_envelope_k": "ev_envelope_k",
     "state": "ev_own_state",
     "position_glitches": "ev_position_glitches",
+    "loglik_gain": "ev_loglik_gain",
+    "loglik_gain_needed": "ev_loglik_gain_needed",
+    "previous_state": "ev_previous_state",
     "channel": "channel",
 }
 
@@ -123,10 +139,15 @@ def _note(item: Mapping[str, Any], t: Callable[..., str], state: Callable) -> di
     note = str(item.get("note", ""))
     if note in NOTE_KEYS:
         text = t(NOTE_KEYS[note])
-    elif m := _SMEARED.match(note):
-        text = t("ev_note_smeared", other=m.group("other"))
     else:
         text = note
+        for pattern, key in NOTE_PATTERNS:
+            if m := pattern.match(note):
+                other = m.group("other")
+                if key == "ev_note_gnss_channels":
+                    other = t(f"ev_channel_{other}") if other in ("position", "velocity") else other
+                text = t(key, other=other)
+                break
     if item.get("channel") and "note" in item:
         text = f"{item['channel']}: {text}"
     details = []
@@ -139,7 +160,7 @@ def _note(item: Mapping[str, Any], t: Callable[..., str], state: Callable) -> di
 
 
 def _field(key: str, v: Any, t: Callable[..., str], state: Callable) -> str:
-    if key == "state":
+    if key in ("state", "previous_state"):
         return state(v)
     is_time = key.endswith("_s")
     if isinstance(v, list | tuple):

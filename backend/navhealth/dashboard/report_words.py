@@ -14,17 +14,43 @@ from collections.abc import Callable
 
 __all__ = ["advisory_text", "identification_reason", "insufficient_reason", "warning_text"]
 
+#: a replacement: a template, or a function of the match
+_Repl = str | Callable[[re.Match[str]], str]
 _AXIS_RU = {"Accelerometer": "Акселерометр", "Gyro": "Гироскоп"}
 _ADVISORY = re.compile(
     r"^(?P<word>Accelerometer|Gyro) (?P<axis>[XYZ])(?: of IMU (?P<serial>.+?))? "
     r"(?P<state>failed|degraded)(?P<when> from (?:about )?t = [-\d.]+ s)?"
-    r"(?: \((?P<stat>.+?)\))?: (?P<action>.*)$"
+    r"(?: \((?P<stat>.+?)\))?(?P<fault>, .+?)?: (?P<action>.*)$"
 )
 _AIDING = re.compile(
     r"^(?P<unit>GNSS receiver|Barometric altimeter)(?: (?P<serial>\S+))? "
     r"(?P<state>out of tolerance|glitching or degraded)(?P<when> from (?:about )?t = [-\d.]+ s)?"
-    r"(?: \((?P<stat>.+?)\))?: (?P<action>.*)$"
+    r"(?: \((?P<stat>.+?)\))?(?P<fault>, .+?)?: (?P<action>.*)$"
 )
+#: the estimated fault as the advisory names it (diagnostics.advisories._fault_words)
+_FAULTS: list[tuple[re.Pattern[str], _Repl]] = [
+    (re.compile(r"^, a bias step of (\S+) (\S+)(?: \((\d+) sigma\))?$"),
+     lambda m: f", скачок смещения {m[1]} {_unit_ru(m[2])}" + (f" ({m[3]} σ)" if m[3] else "")),
+    (re.compile(r"^, a bias drifting at (\S+) (\S+)$"),
+     lambda m: f", дрейф смещения {m[1]} {_unit_ru(m[2])}"),
+    (re.compile(r"^, its output stuck at (\S+) (\S+)$"),
+     lambda m: f", выход застыл на {m[1]} {_unit_ru(m[2])}"),
+    (re.compile(r"^, its noise (\S+) times the model's$"),
+     r", шум в \1 раза выше модельного"),
+    (re.compile(r"^, its velocity biased by (\S+) (\S+) \(position consistent with the INS\)$"),
+     lambda m: f", смещение скорости {m[1]} {_unit_ru(m[2])} (координаты согласуются с БИНС)"),
+    (re.compile(r"^, its position drifting at (\S+) (\S+) \(velocity consistent with the INS\)$"),
+     lambda m: f", дрейф координат {m[1]} {_unit_ru(m[2])} (скорость согласуется с БИНС)"),
+]  # fmt: skip
+_UNITS_RU = {"m/s^2": "м/с²", "m/s^3": "м/с³", "m/s": "м/с", "rad/s": "рад/с",
+             "rad/s^2": "рад/с²", "1": ""}  # fmt: skip
+_SECOND = re.compile(r" A second fault, with (\w+) also failed\.$")
+
+
+def _unit_ru(unit: str) -> str:
+    return _UNITS_RU.get(unit, unit)
+
+
 _WHEN = re.compile(r"^ from (?P<about>about )?t = (?P<t>[-\d.]+) s$")
 _ACTIONS = {
     "replace the IMU or send it for repair; re-run calibration after replacement.": (
@@ -40,6 +66,11 @@ _ACTIONS = {
     ),
     "check the antenna and RF environment; monitor on the next flights.": (
         "проверьте антенну и радиообстановку; наблюдайте в следующих полётах."
+    ),
+    "within the bias it can be calibrated for; recalibrate the IMU and watch its trend on the "
+    "next flights.": (
+        "в пределах смещения, которое устраняет калибровка; откалибруйте БИНС заново и следите "
+        "за трендом в следующих полётах."
     ),
 }
 _AMBIGUOUS = " Isolation is ambiguous: verify with a bench test."
@@ -82,7 +113,6 @@ _INSUFFICIENT: list[tuple[re.Pattern[str], str]] = [
 ]  # fmt: skip
 
 
-_Repl = str | Callable[[re.Match[str]], str]
 #: the report's ``warnings`` (diagnostics.tolerances / diagnostics.profile write them)
 _WARNING = re.compile(
     r"^tolerances \((?P<source>.+?)\) not calibrated for this flight: (?P<why>.*)$"
@@ -185,13 +215,24 @@ def advisory_text(text: str, lang: str, state: Callable[[str | None], str]) -> s
         return text
     amb = text.endswith(_AMBIGUOUS)
     core = text[: -len(_AMBIGUOUS)] if amb else text
+    second = _SECOND.search(core)
+    if second is not None:
+        core = core[: second.start()]
+    second_ru = f" Второй отказ: {second[1]} также неисправен." if second else ""
+    fault_ru = ""
+    m = _ADVISORY.match(core) or _AIDING.match(core)
+    if m is not None and m["fault"]:
+        fault_ru = _by_patterns(m["fault"], _FAULTS) or ""
+        if not fault_ru:  # a fault form not known here: the advisory stays as written
+            return text
     m = _ADVISORY.match(core)
     if m is not None and m["action"] in _ACTIONS:
         serial = f" БИНС {m['serial']}" if m["serial"] else ""
         stat = f" ({m['stat']})" if m["stat"] else ""
         return (
             f"{_AXIS_RU[m['word']]} {m['axis']}{serial}: {state(m['state'])}"
-            f"{_when_ru(m['when'])}{stat}. {_capital(_ACTIONS[m['action']])}"
+            f"{_when_ru(m['when'])}{stat}{fault_ru}. {_capital(_ACTIONS[m['action']])}"
+            + second_ru
             + (_AMBIGUOUS_RU if amb else "")
         )
     m = _AIDING.match(core)
@@ -201,7 +242,8 @@ def advisory_text(text: str, lang: str, state: Callable[[str | None], str]) -> s
         what = "вне допуска" if m["state"] == "out of tolerance" else "выбросы или ухудшение"
         stat = f" ({m['stat']})" if m["stat"] else ""
         return (
-            f"{unit}{serial}: {what}{_when_ru(m['when'])}{stat}. {_capital(_ACTIONS[m['action']])}"
+            f"{unit}{serial}: {what}{_when_ru(m['when'])}{stat}{fault_ru}. "
+            f"{_capital(_ACTIONS[m['action']])}"
         )
     return text
 

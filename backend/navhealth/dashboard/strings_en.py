@@ -157,6 +157,18 @@ EN: dict[str, str | tuple[str, ...]] = {
     "ev_estimate_alarms": "estimate envelope alarms",
     "ev_estimate_changes": "estimate change points",
     "ev_envelope_k": "envelope k",
+    "ev_note_cleared": "explained by {other}: back in tolerance with its fault modelled",
+    "ev_note_unexplained": "explained by {other}: still out of tolerance with the faults found "
+    "modelled, but a fault of its own gains too little likelihood",
+    "ev_note_still_out": "still out of tolerance with the fault of {other} modelled: a fault of "
+    "its own",
+    "ev_note_gnss_channels": "GNSS {other} channels in error: this explains the flight better "
+    "than any IMU fault",
+    "ev_channel_position": "position",
+    "ev_channel_velocity": "velocity",
+    "ev_loglik_gain": "log-likelihood gain",
+    "ev_loglik_gain_needed": "gain needed",
+    "ev_previous_state": "state by its channel tests",
     "ev_own_state": "on its own statistic",
     "ev_position_glitches": "position glitches",
     "ev_tolerance_of": "{level} tolerance",

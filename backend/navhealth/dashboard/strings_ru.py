@@ -160,6 +160,17 @@ RU: dict[str, str | tuple[str, ...]] = {
     "ev_estimate_alarms": "выходы оценки за огибающую",
     "ev_estimate_changes": "точки изменения оценки",
     "ev_envelope_k": "огибающая, k",
+    "ev_note_cleared": "объясняется отказом {other}: с учётом его отказа в допуске",
+    "ev_note_unexplained": "объясняется отказом {other}: с учётом найденных отказов ещё вне "
+    "допуска, но собственный отказ почти не повышает правдоподобие",
+    "ev_note_still_out": "вне допуска и с учётом отказа {other}: собственный отказ",
+    "ev_note_gnss_channels": "ошибка в каналах ГНСС ({other}): объясняет полёт лучше любого "
+    "отказа БИНС",
+    "ev_channel_position": "координаты",
+    "ev_channel_velocity": "скорость",
+    "ev_loglik_gain": "прирост логарифма правдоподобия",
+    "ev_loglik_gain_needed": "нужный прирост",
+    "ev_previous_state": "состояние по проверкам каналов",
     "ev_own_state": "по собственной статистике",
     "ev_position_glitches": "выбросы позиции",
     "ev_tolerance_of": "допуск «{level}»",
