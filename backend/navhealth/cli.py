@@ -123,10 +123,17 @@ def _summary_table(doc: dict) -> str:
     )
     for name, v in doc["sensors"].items():
         if name in ("gnss", "baro"):
+            fault = v.get("fault")
+            what = (
+                f"  {fault.get('channel', '')} {fault['kind']} {fault['magnitude']:.3g} "
+                f"{fault['unit']}"
+                if fault
+                else ""
+            )
             lines.append(
                 f"  {name:<11s} {v['state']:<12s} {'':>10s} {'':>8s} {'':>8s} "
                 f"{num(v.get('first_violation_s'), '{:.0f}'):>8s} "
-                f"{num(v.get('onset_s'), '{:.0f}'):>8s}"
+                f"{num(v.get('onset_s'), '{:.0f}'):>8s}{what}"
             )
             continue
         idf = v.get("identified")
@@ -136,6 +143,10 @@ def _summary_table(doc: dict) -> str:
         else:
             tau = f"- ({v.get('identified_reason', 'not identified')})"
         note = f" (affected by {v['affected_by']})" if v.get("affected_by") else ""
+        note += f" (secondary to {v['secondary_to']})" if v.get("secondary_to") else ""
+        fault = v.get("fault")
+        if fault:
+            note += f" [{fault['kind']} {fault['magnitude']:.3g} {fault['unit']}]"
         note += " (ambiguous)" if v.get("ambiguous") else ""
         note += " (insufficient data)" if v.get("insufficient_data") else ""
         lines.append(
