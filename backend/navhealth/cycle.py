@@ -40,6 +40,7 @@ from navhealth.diagnostics.sufficiency import mark_insufficient
 from navhealth.diagnostics.tolerances import tolerances_for
 from navhealth.estimation import (
     CHANNELS,
+    I_SENSORS,
     FilterOptions,
     ForwardRecord,
     SmoothedFlight,
@@ -238,7 +239,7 @@ def identify_sensors(
     lags = sm.error_lags
     for s, name in enumerate(SENSORS):
         axis = model.axis(name)
-        k = 9 + s
+        k = I_SENSORS + s
         P = np.asarray(sm.P_smooth_diag[:, k], dtype=float)
         mask = P <= OBSERVABLE_RATIO * axis.bias_sigma**2
         if t_fail is not None:
@@ -303,7 +304,7 @@ def analyze_flight(
     rec = run_forward(log, model, options.filter)
     progress("smoothing", 0.4)
     # the sensor biases' smoothing-error lag covariance feeds their identification (step 7)
-    sm = smooth(rec, error_lag_states=range(9, 15))
+    sm = smooth(rec, error_lag_states=range(I_SENSORS, I_SENSORS + len(SENSORS)))
     progress("diagnosis", 0.8)
     channels: dict[str, Any] = {}
     glitches: list[dict[str, Any]] = []
@@ -333,7 +334,7 @@ def analyze_flight(
     tolerances = tolerances_for(model, FlightProfile.of_log(log), calibrations)
     window_s, step_s = tolerances["window_s"], tolerances["step_s"]
     series = {
-        name: sensor_series(sm.t, sm.beta_s[:, 9 + s], window_s=window_s, step_s=step_s)
+        name: sensor_series(sm.t, sm.beta_s[:, I_SENSORS + s], window_s=window_s, step_s=step_s)
         for s, name in enumerate(SENSORS)
     }
     thresholds = {k: tolerances["sensors"][k] for k in SENSORS}
@@ -351,7 +352,9 @@ def analyze_flight(
         decisions = sensor_decisions(series, thresholds, step_s=step_s)
     corrections = {
         name: correction_cusum(
-            rec.t, rec.x[:, 9 + s], rec.P_prior_diag[:, 9 + s] - rec.P_diag[:, 9 + s]
+            rec.t,
+            rec.x[:, I_SENSORS + s],
+            rec.P_prior_diag[:, I_SENSORS + s] - rec.P_diag[:, I_SENSORS + s],
         )
         for s, name in enumerate(SENSORS)
         if decisions[name].state != "serviceable"
@@ -361,7 +364,7 @@ def analyze_flight(
         name: estimate_envelope(
             rec.t,
             rec.est[:, s],
-            rec.P_diag[:, 9 + s],
+            rec.P_diag[:, I_SENSORS + s],
             sigma=_prior_sigma(model, name),
             tau_s=model.axis(name).tau_s,
         )

@@ -16,6 +16,7 @@ import numpy as np
 
 from navhealth.diagnostics.channels import GAMMA2, eta2, window_means
 from navhealth.diagnostics.sensors import sensor_series
+from navhealth.estimation import I_SENSORS
 from navhealth.sensor_model import SENSORS
 
 if TYPE_CHECKING:
@@ -62,7 +63,7 @@ def flight_series(report: Report, *, max_points: int = 1500) -> dict[str, Any]:
     tol = report.tolerances
     out: dict[str, Any] = {"schema": SERIES_SCHEMA, "t": _clean(t), "sensors": {}, "channels": {}}
     for s, name in enumerate(SENSORS):
-        k = 9 + s
+        k = I_SENSORS + s
         ser = sensor_series(sm.t, sm.beta_s[:, k], window_s=tol["window_s"], step_s=tol["step_s"])
         tb, bb = bucket_max(sm.t, sm.beta_s[:, k], max_points)
         tg, fg = bucket_max(ser.t_grid, ser.F_s, max_points)

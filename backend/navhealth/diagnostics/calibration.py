@@ -19,7 +19,7 @@ import numpy as np
 from scipy.stats import gumbel_r
 
 from navhealth import __version__
-from navhealth.estimation import FilterOptions, run_forward, smooth
+from navhealth.estimation import I_SENSORS, FilterOptions, run_forward, smooth
 from navhealth.sensor_model import SENSORS, SensorModel
 from navhealth.simulation import simulate_flight
 
@@ -55,7 +55,7 @@ def flight_maxima(
         )
         sm = smooth(run_forward(log, model, options))
         for s, name in enumerate(SENSORS):
-            ser = sensor_series(sm.t, sm.beta_s[:, 9 + s], window_s=window_s, step_s=step_s)
+            ser = sensor_series(sm.t, sm.beta_s[:, I_SENSORS + s], window_s=window_s, step_s=step_s)
             out[name].append(ser.F_s_max if ser.F_s_max is not None else math.nan)
         if progress:
             progress(n + 1, len(seeds))

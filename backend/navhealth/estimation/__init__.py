@@ -10,7 +10,7 @@ to NED. Innovation nu = z - h @ x (Bierman's sign). The INS error-state model is
 
 from .backward import EPS_T, ErrorLagCovariance, SmoothedFlight, smooth
 from .forward import GAMMA2, FilterOptions, ForwardRecord, initial_attitude, run_forward
-from .ins_model import CHANNELS, StateLayout
+from .ins_model import CHANNELS, I_SENSORS, StateLayout
 from .linear import LinearRecord, run_linear_filter
 from .robust import (
     HUBER_C,
@@ -25,7 +25,8 @@ from .smoother import Smoothed, UDSmoothed, smooth_mbf, smooth_mbf_arrays, smoot
 from .ud import UD, ScalarUpdate, bierman_update, mwgs, thornton_update, ud_factorize, ud_to_cov
 
 __all__ = [
-    "CHANNELS", "EPS_T", "GAMMA2", "HUBER_C", "ROBUST_MODES", "UD", "FilterOptions",
+    "CHANNELS",
+    "I_SENSORS", "EPS_T", "GAMMA2", "HUBER_C", "ROBUST_MODES", "UD", "FilterOptions",
     "ForwardRecord", "LinearRecord", "RobustUpdate", "ScalarUpdate", "Smoothed",
     "ErrorLagCovariance", "SmoothedFlight", "StateLayout", "UDSmoothed", "adaptive_inflation",
     "bierman_update",

@@ -91,6 +91,9 @@ BASE_STATES = (
     "dr_n", "dr_e", "dr_d", "dv_n", "dv_e", "dv_d", "phi_n", "phi_e", "phi_d",
     "accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z",
 )  # fmt: skip
+#: index in x of the first sensor-error state: sensor s of SENSORS (accel_x ... gyro_z) is
+#: state I_SENSORS + s in every layout
+I_SENSORS = BASE_STATES.index("accel_x")
 
 
 @dataclass(frozen=True)
