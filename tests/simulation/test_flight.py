@@ -380,7 +380,11 @@ def test_gnss_rate_outages_and_outliers():
 @pytest.mark.parametrize(
     ("kw", "match"),
     [
-        ({"gnss_hz": 3.0}, "must be an integer"),
+        ({"gnss_phase_s": 0.1}, "gnss_phase_s must be in"),
+        ({"gnss_jitter_s": 0.02}, "gnss_jitter_s must be in"),
+        ({"gnss_latency_s": -0.1}, "gnss_latency_s must be in"),
+        ({"lever_arm_m": (1.0, 2.0)}, "lever_arm_m must be 3"),
+        ({"lever_arm_m": (1.0, 2.0, 200.0)}, "within ±100 m"),
         ({"gnss_hz": 200.0}, "gnss_hz must be in"),
         ({"imu_hz": 50.0}, "uniform at imu_hz=50"),
         ({"seed": -1}, "seed"),

@@ -35,6 +35,7 @@ from navhealth.sensor_model import SensorModel
 
 from . import _ins_kernels as K
 from ._ud_kernels import MODE_CHERNODAROV, MODE_HUBER, MODE_NONE, MODE_REJECT
+from .epochs import epoch_grid
 from .ins_model import CHANNELS, StateLayout
 
 FloatArray = NDArray[np.float64]
@@ -131,15 +132,15 @@ class FilterOptions:
 class ForwardRecord:
     """What the forward pass produced, per epoch (axis 0) and per channel (axis 1 of 7)."""
 
-    t: FloatArray  #: (E,) epoch times [s since start_utc]
-    k: NDArray[np.int64]  #: (E,) IMU sample index of each epoch
+    t: FloatArray  #: (E,) epoch times [s since start_utc], at the measurements (epochs.py)
+    k: NDArray[np.int64]  #: (E,) IMU sample whose interval (t[k-1], t[k]] holds the epoch
     lin: FloatArray  #: (E, 24) linearisation of the step into epoch i
     x: NDArray[np.float32]  #: (E, n) x_{i|i} before the reset
     nav: FloatArray  #: (E, 10) corrected navigation state [lat, lon, h, v_n, q_nb]
     est: FloatArray  #: (E, n - 9) running sensor-error estimates after feedback
     P_diag: NDArray[np.float32]  #: (E, n) diag P_{i|i}
     P_prior_diag: NDArray[np.float32]  #: (E, n) diag P_{i|i-1}
-    lever_n: FloatArray  #: (E, 3) C_nb l at the measurement
+    lever_n: FloatArray  #: (E, 6) [C_nb l, C_nb (omega_eb_b x l)] at the measurement
     nu: FloatArray  #: (E, 7) innovations (NaN where no update)
     r_nom: NDArray[np.float32]  #: (E, 7) nominal variances
     r_eff: FloatArray  #: (E, 7) variances actually applied (r / w)
@@ -236,15 +237,6 @@ def initial_attitude(log: FlightLog, seconds: float = 2.0) -> FloatArray:
     return dcm_to_quat(C_nb)
 
 
-def _epoch_grid(t: FloatArray, filter_dt: float) -> NDArray[np.int64]:
-    dt_imu = float(np.median(np.diff(t)))
-    step = max(1, int(round(filter_dt / dt_imu)))
-    k = np.arange(0, len(t), step, dtype=np.int64)
-    if k[-1] != len(t) - 1:
-        k = np.append(k, len(t) - 1)
-    return k
-
-
 def run_forward(
     log: FlightLog, model: SensorModel, options: FilterOptions | None = None
 ) -> ForwardRecord:
@@ -323,7 +315,10 @@ def run_forward(
         air_t, air_alt = np.zeros(0), np.zeros(0)
     air_r = (model.baro.noise_m if model.baro else 1.0) ** 2
 
-    k_ep = _epoch_grid(imu.t, options.filter_dt)
+    # times of validity: the receiver stamps its fixes gnss.latency_s late
+    g_t = np.asarray(gnss.t, float) - log.manifest.gnss_latency_s
+    grid = epoch_grid(imu.t, options.filter_dt, g_t, air_t if use_baro else None)
+    k_ep = grid.k
     E = len(k_ep)
     m = len(CHANNELS)
     C = (E + options.checkpoint - 1) // options.checkpoint
@@ -338,7 +333,7 @@ def run_forward(
     # (float64); what is only reported or tested (x, variances, weights, beta) is float32.
     rec: dict[str, Any] = dict(
         lin=zeros(E, K.LIN_SIZE), x=zeros32(E, n), nav=zeros(E, 10), est=zeros(E, n - 9),
-        P_diag=zeros32(E, n), P_prior_diag=zeros32(E, n), lever_n=zeros(E, 3), nu=zeros(E, m),
+        P_diag=zeros32(E, n), P_prior_diag=zeros32(E, n), lever_n=zeros(E, 6), nu=zeros(E, m),
         r_nom=zeros32(E, m), r_eff=zeros(E, m), weight=zeros32(E, m), s_a=zeros(E, m),
         alpha=zeros32(E, m), beta=zeros32(E, m), used=np.zeros((E, m), dtype=np.int8),
         t_meas=zeros(E, 2), ckpt_U=zeros(C, n, n), ckpt_d=zeros(C, n),
@@ -348,9 +343,10 @@ def run_forward(
     lever_b = np.asarray(log.manifest.lever_arm_m, dtype=float)
     f64 = np.ascontiguousarray
     K.ins_forward(
-        f64(imu.t, float), f64(imu.dv, float), f64(imu.dtheta, float), nav0, k_ep,
-        f64(gnss.t, float), f64(llh), f64(gnss.v_n, float), f64(r_g),
-        f64(air_t, float), f64(air_alt, float), float(air_r), lever_b,
+        f64(imu.t, float), f64(imu.dv, float), f64(imu.dtheta, float), nav0, k_ep, grid.t,
+        grid.gnss_ep, f64(g_t), f64(llh), f64(gnss.v_n, float), f64(r_g),
+        grid.air_ep if use_baro else np.zeros(0, np.int64), f64(air_t, float),
+        f64(air_alt, float), float(air_r), lever_b,
         ci, cf, U0, d0,
         rec["lin"], rec["x"], rec["nav"], rec["est"], rec["P_diag"], rec["P_prior_diag"],
         rec["lever_n"],
@@ -361,6 +357,6 @@ def run_forward(
     if not np.all(np.isfinite(rec["nav"])):
         raise ValueError("the forward filter diverged (non-finite navigation state)")
     return ForwardRecord(
-        t=imu.t[k_ep].astype(float), k=k_ep, layout=layout, ci=ci, cf=cf,
+        t=grid.t, k=k_ep, layout=layout, ci=ci, cf=cf,
         options=options, model=model, **rec,
     )  # fmt: skip

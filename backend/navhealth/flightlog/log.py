@@ -52,6 +52,8 @@ class Manifest:
     gnss_serial: str | None = None
     gnss_rate_hz: float | None = None
     lever_arm_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: receiver latency [s]: a fix stamped t is valid at t - gnss_latency_s
+    gnss_latency_s: float = 0.0
     aircraft_type: str | None = None
     sensor_model: dict[str, Any] | None = None
     height_reference: str = "ellipsoid"

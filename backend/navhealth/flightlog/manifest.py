@@ -17,6 +17,8 @@ FORMAT = "navhealth.flightlog"
 VERSION = 1
 MEMBER = "manifest.json"
 IMU_KINDS = ("increments", "rates")
+#: largest receiver latency accepted in gnss.latency_s [s]
+MAX_GNSS_LATENCY_S = 2.0
 _START_RE = re.compile(
     r"^(\d{4})-(\d{2})-(\d{2})T(\d{2}):(\d{2}):(\d{2})(?:\.(\d{1,9}))?(Z|\+00:00)$"
 )
@@ -35,7 +37,7 @@ _KNOWN = {
         "height_reference",
     },
     "imu": {"serial", "kind", "frame", "rate_hz"},
-    "gnss": {"serial", "rate_hz", "lever_arm_m"},
+    "gnss": {"serial", "rate_hz", "lever_arm_m", "latency_s"},
     "initial": {
         "lat_deg",
         "lon_deg",
@@ -249,6 +251,9 @@ def parse_manifest(
         else:
             lever = (float(arm[0]), float(arm[1]), float(arm[2]))
 
+    # receiver latency: the fixes are stamped latency_s after their time of validity
+    latency = ck.number(gnss, "latency_s", "gnss.latency_s", False, 0.0, MAX_GNSS_LATENCY_S)
+
     ini = ck.section(doc, "initial", True) or {}
     req = "initial" in doc
     lat = ck.number(ini, "lat_deg", "initial.lat_deg", req, -90.0, 90.0)
@@ -314,6 +319,7 @@ def parse_manifest(
         gnss_serial=gnss_serial,
         gnss_rate_hz=gnss_rate,
         lever_arm_m=lever,
+        gnss_latency_s=latency or 0.0,
         aircraft_type=aircraft,
         sensor_model=model,
         height_reference=height_ref or "ellipsoid",
@@ -335,6 +341,8 @@ def manifest_to_dict(m: Manifest, *, imu_kind: str = "increments") -> dict[str, 
     if m.gnss_rate_hz is not None:
         gnss["rate_hz"] = float(m.gnss_rate_hz)
     gnss["lever_arm_m"] = [float(a) for a in m.lever_arm_m]
+    if m.gnss_latency_s:
+        gnss["latency_s"] = float(m.gnss_latency_s)
     i = m.initial
     initial: dict[str, Any] = {
         "lat_deg": float(i.lat_deg),

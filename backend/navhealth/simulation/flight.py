@@ -25,13 +25,22 @@ the error of increment ``k`` as a mean rate over its interval,
 the scale-factor contribution ``s_i * (true rate)``. On a ``stuck`` sample the error is
 ``(y_k - u_k) / dt`` whole (the frozen value carries the white noise of the sample it repeats).
 
-GNSS fixes are taken at every ``imu_hz / gnss_hz``-th IMU epoch (``t = 0, 1/gnss_hz, ...``):
-true position and velocity plus white NED noise with the model's ``pos_sigma_m`` /
+GNSS timing and geometry: fix ``j`` is valid at ``t_j = gnss_phase_s + j / gnss_hz + e_j``
+with ``e_j ~ N(0, gnss_jitter_s)`` (independent per fix; the receiver knows its ``t_j``), and
+is stamped ``t_j + gnss_latency_s`` (the manifest declares ``gnss.latency_s`` when
+``gnss_latency_declared``, else the stamps are simply late). It measures the antenna at
+``lever_arm_m`` (body FRD): ``r + C_nb l`` and ``v_n + C_nb (omega_eb_b x l)``
+(:mod:`navhealth.simulation.sampling`, which also interpolates the true state between IMU
+samples). With the defaults (no phase, jitter, latency or lever arm and ``imu_hz / gnss_hz``
+an integer) the fixes fall on every ``imu_hz / gnss_hz``-th IMU epoch (``t = 0, 1/gnss_hz,
+...``) and take the trajectory's samples exactly. Each fix is the true antenna position and
+velocity plus white NED noise with the model's ``pos_sigma_m`` /
 ``vel_sigma_mps`` (metres turned into latitude/longitude with the local radii of curvature);
 ``sigma_pos`` / ``sigma_vel`` carry those sigmas. Random outliers (``gnss_outlier_rate``) add
 ``+-gnss_outlier_size_sigma`` sigma to every axis of position and velocity. Outages remove rows.
-Baro altitude, at the GNSS epochs (outages do not touch it): true ellipsoidal height + a
-constant bias ``~ N(0, bias_sigma_m)`` + white noise ``noise_m``.
+Baro altitude, at the GNSS times of validity and stamped there (outages do not touch it):
+true ellipsoidal height of the IMU + a constant bias ``~ N(0, bias_sigma_m)`` + white noise
+``noise_m``.
 
 Headings (manifest ``initial`` and truth) are in [0, 360) degrees.
 
@@ -62,6 +71,8 @@ from navhealth.simulation.faults import (
     sampled_offset,
     stuck_mask,
 )
+from navhealth.simulation.gnss_timing import Timing, check_timing, fix_times, state_on_samples
+from navhealth.simulation.sampling import antenna, state_at
 
 if TYPE_CHECKING:
     from navhealth.simulation.trajectory import Trajectory
@@ -71,6 +82,7 @@ __all__ = ["simulate_flight"]
 # random-stream keys: (seed, unit, part)
 _UNIT_GNSS, _UNIT_BARO, _UNIT_FAULT = 10, 11, 100
 _SF, _TURN_ON, _GM, _WHITE = 0, 1, 2, 3
+_PART_JITTER = 3  # part of the GNSS unit's streams (0, 1, 2: position, velocity, outliers)
 
 
 def _stream(seed: int, unit: int, part: int) -> np.random.Generator:
@@ -92,6 +104,11 @@ def simulate_flight(
     gnss_outages: Sequence[tuple[float, float]] = (),
     gnss_outlier_rate: float = 0.0,
     gnss_outlier_size_sigma: float = 10.0,
+    gnss_phase_s: float = 0.0,
+    gnss_jitter_s: float = 0.0,
+    gnss_latency_s: float = 0.0,
+    gnss_latency_declared: bool = True,
+    lever_arm_m: Sequence[float] = (0.0, 0.0, 0.0),
     tail: str = "SIM-0001",
     flight_id: str | None = None,
     start_utc: str = "2026-12-01T08:00:00Z",
@@ -111,7 +128,7 @@ def simulate_flight(
     seed : int
         Non-negative seed of every random draw (trajectory, errors, faults).
     imu_hz, gnss_hz : float
-        IMU and GNSS rates [Hz]; ``imu_hz / gnss_hz`` must be an integer.
+        IMU and GNSS rates [Hz], ``gnss_hz <= imu_hz``.
     true_model : SensorModel, optional
         The true error model (default preset ``mid-grade``). It is *not* written into the
         manifest: the analysis must not see the truth.
@@ -132,6 +149,21 @@ def simulate_flight(
         Probability in [0, 1] that a GNSS epoch is an outlier.
     gnss_outlier_size_sigma : float
         Outlier size in multiples of the per-axis GNSS sigma.
+    gnss_phase_s : float
+        Time of validity of the first fix [s], in ``[0, 1 / gnss_hz)``: the GNSS grid's offset
+        from the IMU grid.
+    gnss_jitter_s : float
+        Standard deviation of the white jitter of the fix times [s], at most
+        ``0.1 / gnss_hz`` (the fixes stay in order).
+    gnss_latency_s : float
+        Receiver latency [s], in ``[0, 2]``: each fix is stamped this long after its time of
+        validity.
+    gnss_latency_declared : bool
+        Write ``gnss.latency_s = gnss_latency_s`` into the manifest (the analysis then knows
+        it); when False the stamps are late and the manifest says nothing.
+    lever_arm_m : sequence of 3 float
+        GNSS antenna position relative to the IMU in body FRD [m] (written into the manifest's
+        ``gnss.lever_arm_m``), each within ±100 m.
     tail, flight_id, start_utc, imu_serial, gnss_serial, aircraft_type : str
         Manifest fields; ``flight_id`` defaults to ``f"{tail}-{seed:04d}"``.
 
@@ -148,13 +180,7 @@ def simulate_flight(
         raise ValueError(f"imu_hz must be > 0, got {imu_hz!r}")
     if not (np.isfinite(gnss_hz) and 0 < gnss_hz <= imu_hz):
         raise ValueError(f"gnss_hz must be in (0, imu_hz={imu_hz:g}], got {gnss_hz!r}")
-    ratio = imu_hz / gnss_hz
-    decim = int(round(ratio))
-    if abs(ratio - decim) > 1e-9 * ratio:
-        raise ValueError(
-            f"imu_hz / gnss_hz must be an integer (GNSS epochs fall on IMU epochs); "
-            f"got {imu_hz:g} / {gnss_hz:g} = {ratio:g}"
-        )
+    timing = check_timing(gnss_hz, gnss_phase_s, gnss_jitter_s, gnss_latency_s, lever_arm_m)
     if not 0.0 <= gnss_outlier_rate <= 1.0:
         raise ValueError(f"gnss_outlier_rate must be in [0, 1], got {gnss_outlier_rate!r}")
     outages = _check_outages(gnss_outages)
@@ -190,7 +216,8 @@ def simulate_flight(
     dv, dth, acc_err, gyr_err = _imu(trajectory, t, dt, model, by_sensor, seed, ideal)
     gnss, baro = _aiding(
         trajectory,
-        decim,
+        fix_times(t, imu_hz, gnss_hz, timing, _stream(seed, _UNIT_GNSS, _PART_JITTER)),
+        timing,
         model,
         by_sensor,
         specs,
@@ -224,6 +251,8 @@ def simulate_flight(
         imu_serial=imu_serial,
         gnss_serial=gnss_serial,
         gnss_rate_hz=float(gnss_hz),
+        lever_arm_m=timing.lever,
+        gnss_latency_s=timing.latency if gnss_latency_declared else 0.0,
         aircraft_type=aircraft_type,
     )
     truth = None
@@ -322,7 +351,8 @@ def _imu(
 
 def _aiding(
     traj: Any,
-    decim: int,
+    fixes: tuple[np.ndarray, np.ndarray | None],
+    timing: Timing,
     model: SensorModel,
     by_sensor: dict[str, list[FaultSpec]],
     specs: list[FaultSpec],
@@ -333,14 +363,22 @@ def _aiding(
     outlier_size: float,
     with_baro: bool,
 ) -> tuple[GnssData, AirData | None]:
-    """GNSS fixes and baro altitude at every ``decim``-th IMU epoch."""
-    idx = np.arange(0, len(traj.t), decim)
-    tg = np.asarray(traj.t, float)[idx]
+    """GNSS fixes and baro altitude at the times of validity ``fixes = (t, IMU index or None)``."""
+    tg, idx = fixes
     m = tg.size
-    lat = np.asarray(traj.lat, float)[idx]
-    lon = np.asarray(traj.lon, float)[idx]
-    h = np.asarray(traj.h, float)[idx]
-    v = np.asarray(traj.v_n, float)[idx]
+    if idx is not None:  # on IMU samples: the trajectory's own values
+        lat = np.asarray(traj.lat, float)[idx]
+        lon = np.asarray(traj.lon, float)[idx]
+        h = np.asarray(traj.h, float)[idx]
+        v = np.asarray(traj.v_n, float)[idx]
+    else:
+        st = state_at(traj, tg)
+        lat, lon, h, v = st.lat, st.lon, st.h, st.v_n
+    h_imu = h  # the baro senses the IMU's height (its own lever arm is not modelled)
+    if any(timing.lever):
+        st = state_at(traj, tg) if idx is None else state_on_samples(traj, idx)
+        ant, v = antenna(st, timing.lever)
+        lat, lon, h = ant[:, 0], ant[:, 1], ant[:, 2]
     sig_p = np.asarray(model.gnss.pos_sigma_m, float)
     sig_v = np.asarray(model.gnss.vel_sigma_mps, float)
     fault_rng = {id(f): _stream(seed, _UNIT_FAULT + j, 0) for j, f in enumerate(specs)}
@@ -392,7 +430,7 @@ def _aiding(
     for a, b in outages:
         keep &= ~((tg >= a) & (tg < b))
     gnss = GnssData(
-        t=tg[keep],
+        t=tg[keep] + timing.latency,
         lat_deg=np.degrees(pos[keep, 0]),
         lon_deg=np.degrees(pos[keep, 1]),
         alt_m=pos[keep, 2],
@@ -406,7 +444,7 @@ def _aiding(
                 "baro faults given but the flight has no baro (with_baro / model.baro)"
             )
         return gnss, None
-    alt = h.copy()
+    alt = h_imu.copy()
     if not ideal:
         alt += model.baro.bias_sigma_m * _stream(seed, _UNIT_BARO, 0).standard_normal()
     alt += noisy("baro", np.array([model.baro.noise_m]), _UNIT_BARO, 1)[:, 0]
