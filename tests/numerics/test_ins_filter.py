@@ -148,27 +148,39 @@ def test_smoother_does_real_work(flights):
         assert np.all(better[observed]), (rms(e_s[:, 9:15]), rms(e_f[:, 9:15]), observed)
 
 
-def _truncate(rec, E):
-    """The record of the first E epochs (checkpoint interval 1)."""
+def _truncate(rec, E, start=0):
+    """The record of epochs start .. start + E - 1 (checkpoint interval 1)."""
     fields = {}
     for f in dataclasses.fields(rec):
         v = getattr(rec, f.name)
         if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == rec.n_epochs:
-            v = v[:E].copy()
+            v = v[start : start + E].copy()
         fields[f.name] = v
     return type(rec)(**fields)
 
 
-def test_closed_loop_smoother_equals_generic_mbf():
+@pytest.mark.parametrize("timing", ["aligned", "async_lever"])
+def test_closed_loop_smoother_equals_generic_mbf(timing):
     """The recompute-from-checkpoint INS smoother equals the generic, separately tested mBF.
 
     The generic smoother gets every epoch's posterior factors, gains and Phi explicitly,
     rebuilt here by replaying the recorded updates through the public Bierman wrapper.
+    ``async_lever``: fixes between IMU samples at 20 Hz with jitter and a 10 m lever arm, on
+    the 400 epochs around the flight's fastest rotation (the lever velocity rows matter).
     """
-    log = simulate_flight(duration_s=600.0, seed=9)
     model = default_model()
+    if timing == "aligned":
+        log = simulate_flight(duration_s=600.0, seed=9)
+        start = 0
+    else:
+        log = simulate_flight(duration_s=600.0, seed=9, gnss_hz=20.0, gnss_phase_s=0.0137,
+                              gnss_jitter_s=0.002, lever_arm_m=(10.0, 1.0, -2.0))  # fmt: skip
     rec = run_forward(log, model, FilterOptions(checkpoint=1, keep_covariance=True))
-    rec = _truncate(rec, 400)
+    if timing != "aligned":
+        rate = np.linalg.norm(rec.lin[:, 21:24], axis=1)
+        start = int(np.clip(np.argmax(rate) - 200, 0, rec.n_epochs - 400))
+        assert np.abs(rec.lever_n[start : start + 400, 3:]).max() > 0.1  # m/s
+    rec = _truncate(rec, 400, start)
     E, n = rec.x.shape
     m = 7
     layout = rec.layout

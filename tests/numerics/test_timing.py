@@ -179,20 +179,19 @@ def test_split_mechanization_keeps_closure(traj):
 
 def test_lever_rows_match_finite_differences():
     """build_h's attitude columns of both GNSS blocks = d z / d phi of the nonlinear lever terms."""
-    from navhealth.estimation._ins_kernels import _lever_terms, build_h
+    from navhealth.estimation._ins_kernels import _lever_terms, build_h, omega_in_n
     from navhealth.kinematics.rotations import quat_to_dcm, rotvec_to_quat
 
     rng = np.random.default_rng(3)
     C_true = quat_to_dcm(rotvec_to_quat(rng.normal(size=3)))
     w = rng.normal(0, 0.5, 3)
     lever = np.array([10.0, -3.0, 2.0])
-    lat = 0.9
     ci = np.zeros(9, np.int64)
     ci[0] = 15
     terms = np.zeros(6)
-    # W = 0: H neglects the earth-rate part of omega_eb's dependence on the attitude (at most
-    # Omega |l| = 7e-4 m/s per rad of attitude error for 10 m); checked separately below
-    _lever_terms(C_true, w, lat, 0.0, lever, terms)
+    # omega_in = 0: H neglects how C_bn omega_in_n moves with the attitude (at most
+    # |omega_in| |l| = 1e-3 m/s per rad of attitude error at 10 m); checked separately below
+    _lever_terms(C_true, w, np.zeros(3), lever, terms)
     H = np.zeros((6, 15))
     for j in range(6):
         build_h(j, terms, ci, H[j])
@@ -203,14 +202,23 @@ def test_lever_rows_match_finite_differences():
         # computed attitude for an attitude error phi: C_true = (I + [phi x]) C_computed
         C_c = quat_to_dcm(rotvec_to_quat(-phi)) @ C_true
         t_c = np.zeros(6)
-        _lever_terms(C_c, w, lat, 0.0, lever, t_c)
+        _lever_terms(C_c, w, np.zeros(3), lever, t_c)
         # z = (INS + terms(C_computed)) - (true + terms(C_true)) with no other error
         dz = (t_c - terms) / eps
         np.testing.assert_allclose(H[:, 6 + a], dz, rtol=1e-5, atol=1e-9)
-    # the velocity term is the antenna velocity of a rigid body: omega_eb x l
-    _lever_terms(C_true, w, lat, 7.292115e-5, lever, terms)
-    w_eb = w - C_true.T @ np.array([np.cos(lat), 0.0, -np.sin(lat)]) * 7.292115e-5
-    np.testing.assert_allclose(terms[3:], C_true @ np.cross(w_eb, lever), rtol=1e-12)
+    # the velocity term: C_nb (omega_nb x l), omega_nb = omega_ib - C_bn (omega_ie + omega_en)
+    lat, h, vn, ve = 0.9, 3000.0, 150.0, -80.0
+    w_in = np.zeros(3)
+    omega_in_n(lat, h, vn, ve, w_in)
+    from navhealth.kinematics.earth import earth_rate_n, transport_rate_n
+
+    w_ref = earth_rate_n(lat) + transport_rate_n(lat, h, np.array([vn, ve, 0.0]))
+    np.testing.assert_allclose(w_in, w_ref, rtol=1e-13)
+    _lever_terms(C_true, w, w_in, lever, terms)
+    np.testing.assert_allclose(
+        terms[3:], C_true @ np.cross(w - C_true.T @ w_ref, lever), rtol=1e-12
+    )
+    np.testing.assert_allclose(terms[:3], C_true @ lever, rtol=1e-13)
 
 
 def test_lever_arm_flight_with_and_without_the_lever_term(traj):

@@ -58,6 +58,7 @@ from navhealth.estimation._model_kernels import (  # noqa: F401 (re-exported)
     build_F,
     build_h,
     build_transition,
+    omega_in_n,
 )
 from navhealth.estimation._smoother_kernels import (
     lag_chains_step,
@@ -131,9 +132,9 @@ def ins_forward(
     order (the latest measurement assigned to the epoch), then feedback of the estimate into
     the navigation solution and the sensor-error estimates, and reset x = 0.
     GNSS observations include the lever arm l (body): position C_nb l and velocity
-    C_nb (omega_eb_b x l), omega_eb_b = omega_ib_b - C_bn omega_ie_n with omega_ib_b the
+    C_nb (omega_nb_b x l), omega_nb_b = omega_ib_b - C_bn omega_in_n with omega_ib_b the
     corrected rate of the IMU step that ends at the fix; rec_lever[i] = [C_nb l, C_nb
-    (omega_eb_b x l)] is what build_h and the smoother use.
+    (omega_nb_b x l)] is what build_h and the smoother use.
     rec_est holds the running sensor-error estimates (biases, scale factors, baro bias) after
     the epoch's feedback; rec_x the error-state estimate before the reset (x_{i|i}).
     full_U/full_d receive the posterior factors of every epoch when their first dimension is E
@@ -181,7 +182,7 @@ def ins_forward(
     dth_s = np.zeros(3)
     acc = np.zeros(9)
     w_ib = np.zeros(3)
-    W = 7.292115e-5
+    w_in = np.zeros(3)
     k_prev = 0
     t_prev = epoch_t[0]
     for i in range(E):
@@ -240,7 +241,8 @@ def ins_forward(
             g_sel = ig
             ig += 1
         R_M, R_N = radii_nb(nav[0])
-        _lever_terms(C, w_ib, nav[0], W, lever_b, lever_n)
+        omega_in_n(nav[0], nav[2], nav[3], nav[4], w_in)
+        _lever_terms(C, w_ib, w_in, lever_b, lever_n)
         for a in range(6):
             rec_lever[i, a] = lever_n[a]
         rec_tmeas[i, 0] = np.nan

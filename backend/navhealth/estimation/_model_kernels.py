@@ -251,7 +251,7 @@ def _lever_row(r, L, h):
 def build_h(j, lever_n, ci, h):
     """Observation row of channel j (0..6).
 
-    lever_n = [C_nb l, C_nb (omega_eb_b x l)] at the measurement (6 floats). With
+    lever_n = [C_nb l, C_nb (omega_nb_b x l)] at the measurement (6 floats). With
     C_computed = (I - [phi x]) C_true, a rotated body vector u gives C_computed u - C_true u
     = [(C u) x] phi, so both GNSS blocks are [I, [(C u) x]] on (delta r or delta v, phi).
     """
@@ -270,19 +270,34 @@ def build_h(j, lever_n, ci, h):
 
 
 @numba.njit(cache=True)
-def _lever_terms(C, w_ib, lat, W, lever_b, out):
-    """out = [C l, C (omega_eb x l)], omega_eb = omega_ib - C' omega_ie_n (body axes)."""
-    wn = W * math.cos(lat)
-    wd = -W * math.sin(lat)
-    w0 = w_ib[0] - (C[0, 0] * wn + C[2, 0] * wd)
-    w1 = w_ib[1] - (C[0, 1] * wn + C[2, 1] * wd)
-    w2 = w_ib[2] - (C[0, 2] * wn + C[2, 2] * wd)
+def _lever_terms(C, w_ib, w_in, lever_b, out):
+    """out = [C l, C (omega_nb x l)], omega_nb = omega_ib - C' omega_in_n (body axes).
+
+    w_in is omega_ie_n + omega_en_n. The receiver reports its velocity in the local NED frame
+    at the antenna; to first order in |l| / R that is v_n + C_nb (omega_nb_b x l) (the rigid
+    body's omega_en x (C l) in the IMU's NED frame cancels against the rotation between the
+    two local frames, simulation/sampling.py). omega_ib is not corrected for the gyro bias
+    here (|b_g| |l|, 1e-4 m/s at 10 m for 1e-5 rad/s).
+    """
+    w0 = w_ib[0] - (C[0, 0] * w_in[0] + C[1, 0] * w_in[1] + C[2, 0] * w_in[2])
+    w1 = w_ib[1] - (C[0, 1] * w_in[0] + C[1, 1] * w_in[1] + C[2, 1] * w_in[2])
+    w2 = w_ib[2] - (C[0, 2] * w_in[0] + C[1, 2] * w_in[1] + C[2, 2] * w_in[2])
     c0 = w1 * lever_b[2] - w2 * lever_b[1]
     c1 = w2 * lever_b[0] - w0 * lever_b[2]
     c2 = w0 * lever_b[1] - w1 * lever_b[0]
     for a in range(3):
         out[a] = C[a, 0] * lever_b[0] + C[a, 1] * lever_b[1] + C[a, 2] * lever_b[2]
         out[3 + a] = C[a, 0] * c0 + C[a, 1] * c1 + C[a, 2] * c2
+
+
+@numba.njit(cache=True)
+def omega_in_n(lat, h, vn, ve, out):
+    """omega_ie_n + omega_en_n (NED) at (lat, h) with NED velocity (vn, ve)."""
+    R_M, R_N = radii_nb(lat)
+    W = 7.292115e-5
+    out[0] = W * math.cos(lat) + ve / (R_N + h)
+    out[1] = -vn / (R_M + h)
+    out[2] = -W * math.sin(lat) - ve * math.tan(lat) / (R_N + h)
 
 
 @numba.njit(cache=True)

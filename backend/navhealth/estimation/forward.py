@@ -140,7 +140,7 @@ class ForwardRecord:
     est: FloatArray  #: (E, n - 9) running sensor-error estimates after feedback
     P_diag: NDArray[np.float32]  #: (E, n) diag P_{i|i}
     P_prior_diag: NDArray[np.float32]  #: (E, n) diag P_{i|i-1}
-    lever_n: FloatArray  #: (E, 6) [C_nb l, C_nb (omega_eb_b x l)] at the measurement
+    lever_n: FloatArray  #: (E, 6) [C_nb l, C_nb (omega_nb_b x l)] at the measurement
     nu: FloatArray  #: (E, 7) innovations (NaN where no update)
     r_nom: NDArray[np.float32]  #: (E, 7) nominal variances
     r_eff: FloatArray  #: (E, 7) variances actually applied (r / w)

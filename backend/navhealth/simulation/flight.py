@@ -29,7 +29,7 @@ GNSS timing and geometry: fix ``j`` is valid at ``t_j = gnss_phase_s + j / gnss_
 with ``e_j ~ N(0, gnss_jitter_s)`` (independent per fix; the receiver knows its ``t_j``), and
 is stamped ``t_j + gnss_latency_s`` (the manifest declares ``gnss.latency_s`` when
 ``gnss_latency_declared``, else the stamps are simply late). It measures the antenna at
-``lever_arm_m`` (body FRD): ``r + C_nb l`` and ``v_n + C_nb (omega_eb_b x l)``
+``lever_arm_m`` (body FRD): ``r + C_nb l`` and ``v_n + C_nb (omega_nb_b x l)``
 (:mod:`navhealth.simulation.sampling`, which also interpolates the true state between IMU
 samples). With the defaults (no phase, jitter, latency or lever arm and ``imu_hz / gnss_hz``
 an integer) the fixes fall on every ``imu_hz / gnss_hz``-th IMU epoch (``t = 0, 1/gnss_hz,

@@ -12,9 +12,13 @@ simulator needs the state at arbitrary times of validity. Between samples ``k-1`
 * attitude by spherical linear interpolation of q_nb (error ``dt^2 |omega_dot| / 8``, about
   1e-5 rad at 100 Hz in a 1 rad/s^2 roll onset), angular rate ``omega_ib_b`` linearly.
 
-Antenna (lever arm ``l`` in body FRD): ``r_a = r + C_nb l`` and
-``v_a = v_n + C_nb (omega_eb_b x l)``, ``omega_eb_b = omega_ib_b - C_bn omega_ie_n`` (the
-antenna's velocity over the earth, what a receiver measures).
+Antenna (lever arm ``l`` in body FRD): position ``r + C_nb l`` (NED offset turned into
+latitude, longitude and height with the local radii; error ``|l|^2 / R``, micrometres), and
+velocity as a receiver reports it, over the earth in the local NED frame *at the antenna*:
+``v_a = v_n + C_nb (omega_nb_b x l)``, ``omega_nb_b = omega_ib_b - C_bn (omega_ie_n +
+omega_en_n)``. (The rigid body's velocity in the IMU's NED axes has ``omega_eb`` in place of
+``omega_nb``; its extra ``omega_en x (C_nb l)``, about ``v |l| / R``, is cancelled to first order
+by the rotation between the two local frames, ``(l / R) x v``.)
 """
 
 from __future__ import annotations
@@ -128,8 +132,9 @@ def antenna(st: State, lever_b: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """
     lever = np.asarray(lever_b, float)
     off = np.einsum("kij,j->ki", st.C_nb, lever)
-    w_ie_b = np.einsum("kji,kj->ki", st.C_nb, earth_rate_n(st.lat))
-    v_off = np.einsum("kij,kj->ki", st.C_nb, np.cross(st.omega_ib_b - w_ie_b, lever))
+    w_in_n = earth_rate_n(st.lat) + transport_rate_n(st.lat, st.h, st.v_n)
+    w_in_b = np.einsum("kji,kj->ki", st.C_nb, w_in_n)
+    v_off = np.einsum("kij,kj->ki", st.C_nb, np.cross(st.omega_ib_b - w_in_b, lever))
     R_M, R_N = radii(st.lat)
     pos = np.column_stack(
         [
