@@ -46,6 +46,16 @@ def _load_model(spec: str | None):  # noqa: ANN202
         raise CliError(str(exc)) from None
 
 
+def _lever_arm(text: str) -> tuple[float, ...]:
+    try:
+        arm = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        arm = ()
+    if len(arm) != 3:
+        raise ValueError(f"--lever-arm must be X,Y,Z in metres (body FRD), got {text!r}")
+    return arm
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     from navhealth.flightlog import write_flightlog
     from navhealth.simulation import parse_fault, simulate_flight
@@ -65,6 +75,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             ideal=args.ideal,
             with_truth=args.truth,
             tail=args.tail,
+            gnss_phase_s=args.gnss_phase,
+            gnss_jitter_s=args.gnss_jitter,
+            gnss_latency_s=args.gnss_latency,
+            gnss_latency_declared=not args.gnss_latency_undeclared,
+            lever_arm_m=_lever_arm(args.lever_arm),
         )
     except ValueError as exc:
         raise CliError(str(exc)) from None
@@ -426,7 +441,41 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--duration", type=float, default=3600.0, help="seconds (600 to 36000)")
     s.add_argument("--seed", type=int, default=0, help="random seed (trajectory and errors)")
     s.add_argument("--imu-hz", type=float, default=100.0, help="IMU rate [Hz]")
-    s.add_argument("--gnss-hz", type=float, default=10.0, help="GNSS rate [Hz], 1 to 10")
+    s.add_argument("--gnss-hz", type=float, default=10.0, help="GNSS rate [Hz], up to the IMU rate")
+    s.add_argument(
+        "--gnss-phase",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="time of the first fix [s], in [0, 1/gnss-hz): offset of the GNSS grid from the IMU's",
+    )
+    s.add_argument(
+        "--gnss-jitter",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="standard deviation of the fix times' white jitter [s], at most 0.1/gnss-hz",
+    )
+    s.add_argument(
+        "--gnss-latency",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="receiver latency [s], 0 to 2: fixes stamped this long after their validity "
+        "(declared in the manifest's gnss.latency_s unless --gnss-latency-undeclared)",
+    )
+    s.add_argument(
+        "--gnss-latency-undeclared",
+        action="store_true",
+        help="late stamps without gnss.latency_s in the manifest (an unknown latency)",
+    )
+    s.add_argument(
+        "--lever-arm",
+        default="0,0,0",
+        metavar="X,Y,Z",
+        help="GNSS antenna relative to the IMU, body FRD [m], each within ±100 "
+        "(written into the manifest's gnss.lever_arm_m)",
+    )
     s.add_argument(
         "--fault",
         action="append",

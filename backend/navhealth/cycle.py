@@ -41,7 +41,7 @@ from navhealth.estimation import (
     run_forward,
     smooth,
 )
-from navhealth.flightlog.log import FlightLog
+from navhealth.flightlog.log import FlightLog, Manifest
 from navhealth.flightlog.reader import TRUTH_COLUMNS
 from navhealth.kinematics.rotations import quat_to_euler
 from navhealth.sensor_model import SENSORS, SensorModel
@@ -93,6 +93,7 @@ class Report:
                 "gnss_serial": m.gnss_serial,
                 "source_format": m.extra.get("source_format", "navhealth.flightlog/1"),
                 "height_reference": m.height_reference,
+                "source_notes": source_notes(m),
                 "channels": self.channels,
                 "sensors": self.sensors,
                 "glitches": self.glitches,
@@ -144,6 +145,21 @@ class Report:
 
         data = np.column_stack([rec.t[sel], block(sm.nav[sel]), block(rec.nav[sel])])
         return cols + [c + "_f" for c in cols[1:]], data
+
+
+def source_notes(m: Manifest) -> list[str]:
+    """What the analysis took from where: the reader's notes, or the manifest's GNSS geometry.
+
+    A foreign log's reader lists where it found the lever arm and latency (autopilot
+    parameters, or their absence); a v1 log's come from ``manifest.json``.
+    """
+    notes = m.extra.get("source_notes")
+    if isinstance(notes, list) and notes:
+        return [str(n) for n in notes]
+    return [
+        f"gnss.lever_arm_m = {[float(a) for a in m.lever_arm_m]} m (body FRD) and "
+        f"gnss.latency_s = {float(m.gnss_latency_s):g} s from manifest.json"
+    ]
 
 
 def _prior_sigma(model: SensorModel, name: str) -> float:

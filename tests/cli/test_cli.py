@@ -60,6 +60,21 @@ def test_simulate_rejects_a_bad_fault(tmp_path):
     assert not (tmp_path / "x.zip").exists()
 
 
+def test_simulate_timing_and_lever_arm_flags(tmp_path):
+    out = tmp_path / "async.zip"
+    r = run("simulate", str(out), "--duration", "600", "--gnss-hz", "20", "--gnss-phase",
+            "0.013", "--gnss-jitter", "0.002", "--gnss-latency", "0.1", "--lever-arm",
+            "10,0,-1.5")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    with zipfile.ZipFile(out) as z:
+        gnss = json.loads(z.read("manifest.json"))["gnss"]
+    assert gnss["lever_arm_m"] == [10.0, 0.0, -1.5] and gnss["latency_s"] == 0.1
+    r = run("simulate", str(tmp_path / "x.zip"), "--duration", "600", "--lever-arm", "1,2")
+    assert r.returncode == 2 and "--lever-arm must be X,Y,Z" in r.stderr
+    r = run("simulate", str(tmp_path / "y.zip"), "--duration", "600", "--gnss-phase", "0.5")
+    assert r.returncode == 2 and "gnss_phase_s must be in" in r.stderr
+
+
 def test_analyze_writes_report_trajectory_and_plots(flight, tmp_path):
     js, tr, plots = tmp_path / "r.json", tmp_path / "t.csv", tmp_path / "figs"
     r = run("analyze", str(flight), "--json", str(js), "--trajectory", str(tr),

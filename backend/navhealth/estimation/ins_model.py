@@ -47,10 +47,16 @@ per epoch for no measurable gain at this step.
 
 Observations (fixed processing order, ../shared/DESIGN.md section 3)
 --------------------------------------------------------------------
-``gnss_pos_n, gnss_pos_e, gnss_pos_d``: ``z = r_ins + C_nb l - r_gnss`` (NED metres, the INS
-extrapolated back to the fix time by its velocity), ``h = [I, 0, [(C_nb l) x], 0 ...]``.
-``gnss_vel_n, _e, _d``: ``z = v_ins - v_gnss``, ``h = [0, I, 0 ...]`` (the lever arm's rotation
-term ``C_nb (w_nb x l)`` is neglected: below 1 cm/s for l < 1 m at 0.5 rad/s).
+Every measurement is processed at its own time of validity (the filter's epochs end there,
+:mod:`.epochs`; a residual offset below 1 us, or 2 ms for a baro sample sharing a GNSS epoch,
+is extrapolated with the INS velocity).
+``gnss_pos_n, gnss_pos_e, gnss_pos_d``: ``z = r_ins + C_nb l - r_gnss`` (NED metres),
+``h = [I, 0, [(C_nb l) x], 0 ...]``.
+``gnss_vel_n, _e, _d``: ``z = v_ins + C_nb (w_nb x l) - v_gnss``,
+``h = [0, I, [(C_nb (w_nb x l)) x], 0 ...]``, ``w_nb = w_ib - C_bn (w_ie + w_en)`` with
+``w_ib`` the corrected rate of the IMU step that ends at the fix (the velocity a receiver
+reports in the NED frame at its antenna; the attitude dependence of ``C_bn w_in``, at most
+``|w_in| |l|`` = 1 mm/s per rad at 10 m, and the gyro bias in ``w_ib`` are left out of h).
 ``baro_alt`` (with the baro state): ``z = h_ins - (baro - b_hat)``, ``h`` = -1 on ``dr_d`` and
 on the baro bias. Variances r from the log's sigma columns when present, else the model.
 

@@ -132,6 +132,9 @@ class Parts:
     time_base: str = ""
     height_reference: str = "ellipsoid"
     lever_arm_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gnss_latency_s: float = 0.0
+    #: what was taken from where (the report's ``source_notes``)
+    source_notes: list[str] = field(default_factory=list)
     attitude_hint: AttitudeHint | None = None
     heading_from_course: bool = False
     imu_serial: str | None = None
@@ -164,6 +167,8 @@ def build_log(p: Parts, limits: Limits) -> FlightLog:
     """
     probs = list(p.problems)
     extra: dict[str, Any] = {"source_format": p.fmt, **p.extra}
+    if p.source_notes:
+        extra["source_notes"] = list(p.source_notes)
     im, gm = p.imu_member, p.gnss_member
 
     # ---- IMU -----------------------------------------------------------------------------
@@ -414,6 +419,7 @@ def build_log(p: Parts, limits: Limits) -> FlightLog:
         gnss_serial=None,
         gnss_rate_hz=gnss_rate,
         lever_arm_m=tuple(float(x) for x in p.lever_arm_m),  # type: ignore[arg-type]
+        gnss_latency_s=float(p.gnss_latency_s),
         aircraft_type=p.aircraft_type,
         sensor_model=None,
         height_reference=p.height_reference,

@@ -9,6 +9,7 @@ positive); ``Alt`` is above mean sea level (height reference ``msl+unknown-const
 1-sigma from ``GPA`` (HAcc, VAcc, SAcc) when the log has it. ``BARO.Alt`` is altitude
 relative to the arming point [m]. Clock: boot time mapped to UTC through the GPS week/time
 of the fixes. Initial attitude: ``ATT`` (the autopilot's estimate) at the first IMU sample.
+GNSS lever arm and latency from the ``PARM`` messages (:mod:`._gnss_params`).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from ._common import (
     gps_week_to_posix,
     load_bytes,
 )
+from ._gnss_params import ardupilot_gnss
 
 FORMAT = "ardupilot.dataflash"
 HEAD = b"\xa3\x95\x80"  # message header + the FMT message type that opens every log
@@ -84,6 +86,7 @@ def read_dataflash(source: Path | bytes, limits: Limits) -> FlightLog:
         msgs: list[str] = []
         errs: list[tuple[float | None, int, int]] = []
         new_gps = None
+        params: dict[str, object] = {}
         with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
             r = DFReader.DFReader_binary(path, zero_time_base=False)
             while True:
@@ -139,6 +142,7 @@ def read_dataflash(source: Path | bytes, limits: Limits) -> FlightLog:
                         msgs.append(str(m.Message))
                 elif typ == "ERR":
                     errs.append((_time_s(m), int(m.Subsys), int(m.ECode)))
+            params = dict(getattr(r, "params", {}) or {})  # DFReader keeps every PARM
     except Exception as exc:  # DFReader raises assorted errors on damaged files
         raise fail(
             [Problem(member, None, None, f"damaged DataFlash log, cannot parse: {exc!s:.200}")],
@@ -210,6 +214,7 @@ def read_dataflash(source: Path | bytes, limits: Limits) -> FlightLog:
         b = b.copy()
         b[:, 1] += g[j, 6] - float(np.interp(g[j, 0], b[:, 0], b[:, 1]))
         extra["baro_datum"] = "BARO.Alt + (GPS Alt - BARO.Alt) at the first fix"
+    geo = ardupilot_gnss(params)
     parts = Parts(
         fmt=FORMAT,
         source=name,
@@ -237,6 +242,9 @@ def read_dataflash(source: Path | bytes, limits: Limits) -> FlightLog:
             + ") mapped to GPS time by the fixes' week + time of week, then UTC"
         ),
         height_reference="msl+unknown-constant",
+        lever_arm_m=geo.lever_arm_m,
+        gnss_latency_s=geo.latency_s,
+        source_notes=geo.notes,
         attitude_hint=hint,
         heading_from_course=vehicle == "ArduPlane",
         aircraft_type={"ArduPlane": "fixed-wing", "ArduCopter": "multirotor"}.get(vehicle or ""),

@@ -11,7 +11,8 @@ fixes with ``fix_type`` >= 3 are used; ``eph``/``epv``/``s_variance_m_s`` become
 columns. Barometric altitude from ``vehicle_air_data.baro_alt_meter`` when present.
 Clock: ``timestamp`` (us since boot) mapped to UTC by ``time_utc_usec`` of the GNSS fixes.
 Initial attitude: ``vehicle_attitude.q`` (the EKF2 estimate) at the first IMU sample,
-as an initial value only.
+as an initial value only. GNSS lever arm and latency from the initial parameters
+``EKF2_GPS_POS_X/Y/Z`` and ``EKF2_GPS_DELAY`` (:mod:`._gnss_params`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from ..errors import Problem
 from ..limits import Limits
 from ..log import FlightLog
 from ._common import AttitudeHint, Parts, build_log, fail, load_bytes
+from ._gnss_params import px4_gnss
 
 FORMAT = "px4.ulog"
 MAGIC = b"ULog\x01\x12\x35"
@@ -204,6 +206,7 @@ def read_ulog(source: Path | bytes, limits: Limits) -> FlightLog:
                 "vehicle_attitude (PX4 EKF2's own estimate)",
             )
 
+    geo = px4_gnss(dict(getattr(ulog, "initial_parameters", {}) or {}))
     parts = Parts(
         fmt=FORMAT,
         source=name,
@@ -227,6 +230,9 @@ def read_ulog(source: Path | bytes, limits: Limits) -> FlightLog:
         utc_offset=utc_offset,
         time_base="ULog timestamp (us since boot) + GNSS time_utc_usec offset",
         height_reference=height_ref,
+        lever_arm_m=geo.lever_arm_m,
+        gnss_latency_s=geo.latency_s,
+        source_notes=geo.notes,
         attitude_hint=hint,
         imu_serial=str(info["sys_uuid"]) if "sys_uuid" in info else None,
         extra=extra,
