@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= var/demo
 
-.PHONY: run test bench validate validate-real lint install clean
+.PHONY: run test bench validate validate-real lint install clean clean-numba
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -55,5 +55,9 @@ lint: $(STAMP)
 	    backend/navhealth/cycle.py backend/navhealth/series.py
 	$(VENV)/bin/lint-imports
 
-clean:
+clean: clean-numba
 	rm -rf $(VENV) var .pytest_cache
+
+# numba's on-disk caches (a kernel's cache does not notice edits to the kernels it calls)
+clean-numba:
+	find backend -name '*.nbi' -delete -o -name '*.nbc' -delete

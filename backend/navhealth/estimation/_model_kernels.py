@@ -10,6 +10,11 @@ was linearised about, so the smoother rebuilds ``Phi_i`` bit for bit instead of 
 ``[dt, lat, h, v_n(3), f_n(3), C_nb(9, row major), f_b(3), omega_ib_b(3)]``.
 
 ``ci`` (int64) and ``cf`` (float64) carry the configuration (indices ``CI_*``, ``CF_*``).
+
+numba caches each kernel keyed on its *own* file: the kernels of :mod:`._ins_kernels` that call
+the functions here keep their cached machine code when only this file changes. After editing
+it, delete the caches (``make clean-numba``) or the filter and its smoother may run the old
+code while a Python-side call (a test's ``build_h``) runs the new one.
 """
 
 import math

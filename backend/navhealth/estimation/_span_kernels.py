@@ -17,6 +17,11 @@ length h*. With rates ``w = a + b tau`` the exact coning of a step of length h i
 does it for both sculling cross terms (their ``a x c`` parts cancel for any common factor).
 The factor is applied only when the two lengths differ by more than
 1e-6 relative, so a uniform IMU grid is integrated exactly as before.
+
+numba caches each kernel keyed on its *own* file: the kernels of :mod:`._ins_kernels` that call
+the functions here keep their cached machine code when only this file changes. After editing
+it, delete the caches (``make clean-numba``) or the filter and its smoother may run the old
+code while a Python-side call (a test's ``build_h``) runs the new one.
 """
 
 import numba

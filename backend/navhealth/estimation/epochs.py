@@ -61,18 +61,9 @@ def _snap(t_imu: FloatArray, tm: FloatArray) -> FloatArray:
 
 
 def _merge_close(ts: FloatArray, tol: float) -> FloatArray:
-    """Sorted unique times, each closer than tol to its predecessor replaced by it."""
-    u = np.unique(ts)
-    if u.size < 2:
-        return u
-    keep = np.ones(u.size, bool)
-    last = u[0]
-    for i in range(1, u.size):  # rare: only duplicates within a microsecond
-        if u[i] - last <= tol:
-            keep[i] = False
-        else:
-            last = u[i]
-    return u[keep]
+    """Sorted unique times without those closer than tol to their predecessor."""
+    u = np.sort(ts)  # (already sorted in practice: cheap)
+    return u[np.concatenate([[True], np.diff(u) > tol])] if u.size > 1 else u
 
 
 def _assign(ep_t: FloatArray, tm: FloatArray, tol: float) -> IntArray:
@@ -117,7 +108,8 @@ def epoch_grid(
             raise ValueError(f"{name} times must not decrease (row {i}: {x[i]:.6f} s)")
     t0, t_end = float(t_imu[0]), float(t_imu[-1])
     g_in = gnss_t[gnss_t <= t_end + SNAP_S]
-    g_ep_t = _merge_close(_snap(t_imu, g_in), SNAP_S)
+    g_snap = _snap(t_imu, g_in)
+    g_ep_t = _merge_close(g_snap, SNAP_S)
     a_in = air[air <= t_end + SNAP_S]
     a_snap = _snap(t_imu, a_in)
     if g_ep_t.size and a_snap.size:
@@ -125,7 +117,7 @@ def epoch_grid(
     else:
         shared = np.zeros(a_snap.size, bool)
     a_ep_t = _merge_close(a_snap[~shared], SNAP_S)
-    meas = np.union1d(g_ep_t, a_ep_t)
+    meas = _merge_close(np.concatenate([g_ep_t, a_ep_t]), 0.0)
     dt_imu = float(np.median(np.diff(t_imu)))
     step = max(1, int(round(filter_dt / dt_imu))) * dt_imu
     # filler times t0 + j step on the nearest IMU samples (on a uniform record: every
@@ -133,19 +125,18 @@ def epoch_grid(
     ft = t0 + np.arange(int(np.floor((t_end - t0) / step + 1e-9)) + 1) * step
     j = np.clip(np.searchsorted(t_imu, ft), 1, len(t_imu) - 1)
     j = np.where(np.abs(t_imu[j - 1] - ft) <= np.abs(t_imu[j] - ft), j - 1, j)
-    fill = t_imu[np.unique(j)]
+    fill = t_imu[j[np.concatenate([[True], np.diff(j) > 0])]]
     if meas.size:
         j = np.searchsorted(meas, fill)
         left = meas[np.maximum(j - 1, 0)]
         right = meas[np.minimum(j, meas.size - 1)]
         d = np.minimum(np.abs(fill - left), np.abs(fill - right))
         fill = fill[d > 0.5 * filter_dt + SNAP_S]
-    ep_t = np.union1d(np.union1d(fill, meas), [t0, t_end])
-    ep_t = _merge_close(ep_t, SNAP_S)
+    ep_t = _merge_close(np.concatenate([fill, meas, [t0, t_end]]), SNAP_S)
     k = np.searchsorted(t_imu, ep_t, "left").astype(np.int64)
     E = ep_t.size
     gnss_ep = np.full(gnss_t.size, E, np.int64)
-    gnss_ep[: g_in.size] = _assign(ep_t, _snap(t_imu, g_in), SNAP_S)
+    gnss_ep[: g_in.size] = _assign(ep_t, g_snap, SNAP_S)
     air_ep = np.full(air.size, E, np.int64)
     air_ep[: a_in.size] = _assign(ep_t, a_snap, BARO_SHARE_S)
     return EpochGrid(t=ep_t, k=k, gnss_ep=gnss_ep, air_ep=air_ep)
