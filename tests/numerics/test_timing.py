@@ -265,3 +265,56 @@ def test_known_latency_is_applied(traj):
                            with_baro=False)  # fmt: skip
     m1, N1 = mean_beta(run_forward(late, model))
     assert np.any(m1 > beta_band(N1)[1])
+
+
+def test_two_sample_corrections_across_unequal_steps_are_exact():
+    """Coning and sculling with steps of unequal length (closed-form coning motion).
+
+    Rates linear in time, w = a + b t and f = c + e t with a x b != 0 (coning) and a x e != 0
+    (sculling); exact increments over arbitrary sub-intervals. The rescaled two-sample
+    corrections of mechanize_span keep the uniform grid's third-order accuracy; the same
+    steps with the previous increments used as they are do not.
+    """
+    from navhealth.estimation._span_kernels import mechanize_span
+    from navhealth.kinematics._kernels import strapdown_step
+    from navhealth.kinematics.rotations import attitude_error_rad
+
+    a, b = np.array([0.5, 0.0, 0.2]), np.array([0.0, 2.0, 0.0])  # rad/s, rad/s^2
+    c, e = np.array([1.0, 0.5, -9.8]), np.array([0.0, 0.0, 3.0])  # m/s^2, m/s^3
+
+    def increments(t):
+        t0, t1 = t[:-1], t[1:]
+        q = ((t1**2 - t0**2) / 2)[:, None]
+        return c * (t1 - t0)[:, None] + e * q, a * (t1 - t0)[:, None] + b * q
+
+    nav0 = np.array([0.9, 0.3, 100.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+
+    def plain(pts, h0):  # strapdown_step with the previous increments as they are
+        dv, dth = increments(np.concatenate([[pts[0] - h0], pts]))
+        nav = nav0.copy()
+        for k in range(1, len(pts)):
+            strapdown_step(nav, dv[k], dth[k], dv[k - 1], dth[k - 1], pts[k] - pts[k - 1])
+        return nav
+
+    def span(pts, h0):
+        dv, dth = increments(np.concatenate([[pts[0] - h0], pts]))
+        nav = nav0.copy()
+        w = [np.zeros(3) for _ in range(6)]
+        mechanize_span(nav, pts, dv, dth, 0, pts[0], len(pts) - 1, pts[-1], np.zeros(6), -1, -1,
+                       True, w[0], w[1], w[2], w[3], np.zeros(1), w[4], w[5], np.zeros((3, 3)),
+                       np.zeros(9))  # fmt: skip
+        return nav
+
+    h = 0.01
+    grid = np.arange(101) * h
+    ref = plain(np.arange(6401) * h / 64, h / 64)
+    cuts = np.random.default_rng(1).uniform(grid[1], grid[-1], 50)
+    pts = np.sort(np.concatenate([grid, cuts]))
+    uniform, scaled, unscaled = plain(grid, h), span(pts, h), plain(pts, h)
+
+    def err(nav):
+        return attitude_error_rad(nav[6:10], ref[6:10]), np.abs(nav[3:6] - ref[3:6]).max()
+
+    (au, vu), (as_, vs), (an, vn) = err(uniform), err(scaled), err(unscaled)
+    assert as_ < 2 * au + 1e-12 and vs < 2 * vu + 1e-9  # as accurate as the uniform grid
+    assert an > 1000 * as_ and vn > 10 * vs  # and the rescaling is what makes it so

@@ -3,7 +3,11 @@
 A filter epoch ends at a measurement's time, which need not be an IMU sample time. The IMU
 interval ``(t[k-1], t[k]]`` that holds such a time is split into two parts with the
 increments divided in proportion to time (as KF-GINS does), so the measurement time becomes
-the end of one mechanization step and the start of the next.
+the end of one mechanization step and the start of the next. The proportional split is exact
+for a constant rate; for a rate changing at ``w'`` it misplaces ``w' h^2 l (1 - l) / 2`` of the
+increment between the two parts (``l`` the fraction, ``h`` the IMU interval; 6e-6 rad at
+0.5 rad/s^2 and 100 Hz), an error of the state at the split time only: the two parts still sum
+to the sample's increment, so the state at the next IMU sample is unaffected to first order.
 
 Two-sample coning and sculling across unequal steps
 ----------------------------------------------------
