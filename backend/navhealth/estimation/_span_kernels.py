@@ -74,14 +74,17 @@ def mechanize_span(
         if first:  # sample k-1's interval is not in the record: take it as this step's
             hp[0] = h
             first = False
+        # one call site of the (large) strapdown step, so that it stays inlined
         if abs(h - hp[0]) > H_REL_TOL * max(h, hp[0]):
             s = 2.0 * h * h / (hp[0] * (h + hp[0]))
             for a in range(3):
                 dv_s[a] = dv_p[a] * s
                 dth_s[a] = dth_p[a] * s
-            strapdown_step(nav, dv_c, dth_c, dv_s, dth_s, h)
         else:
-            strapdown_step(nav, dv_c, dth_c, dv_p, dth_p, h)
+            for a in range(3):
+                dv_s[a] = dv_p[a]
+                dth_s[a] = dth_p[a]
+        strapdown_step(nav, dv_c, dth_c, dv_s, dth_s, h)
         q0, q1, q2, q3 = nav[6], nav[7], nav[8], nav[9]
         C[0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
         C[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
