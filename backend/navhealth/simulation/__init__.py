@@ -7,7 +7,10 @@ Pure numpy/scipy. The public API:
 * :func:`gauss_markov`, :func:`white_increments` — exact error processes (``errors``);
 * :class:`FaultSpec`, :func:`parse_fault`, :func:`resolve_magnitude` — fault injection
   (``faults``; ``SENSOR:KIND:START:MAG[:DURATION]``, DESIGN.md section 7);
-* :func:`simulate_flight` — a FlightLog (format v1, in memory) with optional truth (``flight``);
+* :func:`simulate_flight` — a FlightLog (format v1, in memory) with optional truth (``flight``),
+  with GNSS timing and geometry that need not match the filter's: any GNSS/IMU rate ratio,
+  ``gnss_phase_s``, ``gnss_jitter_s``, ``gnss_latency_s`` (declared or not) and ``lever_arm_m``
+  (``gnss_timing``; the true state between IMU samples and the antenna in ``sampling``);
 * :func:`simulate_fleet`, :class:`FleetPlan`, :class:`Ageing`, :func:`demo_fleet_plan` —
   N tails x M flights with ageing sensors and scheduled faults (``fleet``).
 
