@@ -239,17 +239,17 @@ def build_transition(lin, ci, cf, F, Phi, G, q):
 
 
 @numba.njit(cache=True)
-def _lever_row(r, L, h):
-    """Attitude columns of row r of [L x] (the lever term's sensitivity to phi)."""
+def _lever_row(r, L, o, h):
+    """Attitude columns of row r of [u x], u = L[o:o+3] (the lever term's sensitivity to phi)."""
     if r == 0:
-        h[I_PHI + 1] = -L[2]
-        h[I_PHI + 2] = L[1]
+        h[I_PHI + 1] = -L[o + 2]
+        h[I_PHI + 2] = L[o + 1]
     elif r == 1:
-        h[I_PHI] = L[2]
-        h[I_PHI + 2] = -L[0]
+        h[I_PHI] = L[o + 2]
+        h[I_PHI + 2] = -L[o]
     else:
-        h[I_PHI] = -L[1]
-        h[I_PHI + 1] = L[0]
+        h[I_PHI] = -L[o + 1]
+        h[I_PHI + 1] = L[o]
 
 
 @numba.njit(cache=True)
@@ -265,10 +265,10 @@ def build_h(j, lever_n, ci, h):
         h[k] = 0.0
     if j < 3:  # z = r_ins + C_nb l - r_gnss: delta r + [(C_nb l) x] phi
         h[j] = 1.0
-        _lever_row(j, lever_n[0:3], h)
+        _lever_row(j, lever_n, 0, h)
     elif j < 6:  # z = v_ins + C_nb (w x l) - v_gnss: delta v + [(C_nb (w x l)) x] phi
         h[j] = 1.0
-        _lever_row(j - 3, lever_n[3:6], h)
+        _lever_row(j - 3, lever_n, 3, h)
     else:  # z = h_ins - (baro - b_hat) = -delta r_d - x_baro
         h[2] = -1.0
         h[ci[CI_BARO]] = -1.0
