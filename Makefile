@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= var/demo
 
-.PHONY: run test bench validate validate-real lint install clean e2e-deps e2e-deps-auto
+.PHONY: run test bench validate validate-real lint install clean clean-numba e2e-deps e2e-deps-auto
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -69,5 +69,9 @@ lint: $(STAMP)
 	    backend/navhealth/cycle.py backend/navhealth/series.py
 	$(VENV)/bin/lint-imports
 
-clean:
+clean: clean-numba
 	rm -rf $(VENV) var .pytest_cache
+
+# numba's on-disk caches (a kernel's cache does not notice edits to the kernels it calls)
+clean-numba:
+	find backend -name '*.nbi' -delete -o -name '*.nbc' -delete
