@@ -97,8 +97,12 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
         from navhealth.worker import Sweeper, make_runner
 
         engine = make_engine(settings.database_url)
-        check_migrated(engine)  # refuses to start on an unmigrated database
-        check_durable(engine)  # ... and on PostgreSQL with fsync & co. off
+        try:
+            check_migrated(engine)  # refuses to start on an unmigrated database
+            check_durable(engine)  # ... and on PostgreSQL with fsync & co. off
+        except BaseException:
+            engine.dispose()  # a refused start leaves no pooled connection behind
+            raise
         sessions = make_sessionmaker(engine)
         app.state.settings = settings
         app.state.engine = engine
