@@ -84,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  {'total':16s} ~{total / 60:.1f} min", flush=True)
 
     date = dt.datetime.now().strftime("%Y-%m-%d %H:%M")
+    args.revision = _revision()  # the code the studies run: read before the document changes
     sections: dict[str, Section] = {}
     t_all = time.perf_counter()
     ex = ProcessPoolExecutor(args.workers) if args.workers > 1 else None
@@ -150,7 +151,8 @@ def write(
         parts.append(f"<!-- study:{n} -->\n{body}<!-- /study -->\n")
     intro = INTRO.format(
         names=", ".join(f"`{n}`" for n in STUDIES), date=date, hours=hours, runtime=runtime,
-        cpus=os.cpu_count(), workers=args.workers, summary="; ".join(summ), rev=_revision(),
+        cpus=os.cpu_count(), workers=args.workers, summary="; ".join(summ),
+        rev=getattr(args, "revision", None) or _revision(),
     )  # fmt: skip
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(intro + "\n" + "\n".join(parts))

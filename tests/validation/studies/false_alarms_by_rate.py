@@ -109,5 +109,6 @@ def run(ctx: Context) -> Section:
         f"budget: {hours_all:.0f} flight-hours cannot show a rate of 1e-3 per unit-hour is met "
         "with margin.",
     ])  # fmt: skip
-    return Section(NAME, TITLE, body, checks, seeds=f"{SEED0}–{SEED0 + 20000 + n - 1}",
+    judged = ", ".join(f"{SEED0 + int(1000 * r)}–{SEED0 + int(1000 * r) + n - 1}" for r in RATES)
+    return Section(NAME, TITLE, body, checks, seeds=f"{judged} (calibration seeds above)",
                    flight_hours=hours_all + n_cal * 3 * T / 3600)  # fmt: skip
