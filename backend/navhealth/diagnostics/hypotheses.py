@@ -242,7 +242,7 @@ def fit_change(
     t, y = t[ok], y[ok]
     mag, sse = change_curves(t, y, kind)
     if onset_s is not None:
-        j = int(min(np.searchsorted(t, onset_s), len(t) - 1))
+        j = min(int(np.searchsorted(t, onset_s)), len(t) - 1)
         return float(t[j]), float(mag[j]), float(sse[j])
     valid = t <= t[-1] - MIN_TAIL_S
     if not valid.any():
@@ -317,7 +317,7 @@ def estimate_hypothesis(
         y = _axis_increments(log, sensor)
         t = log.imu.t
         dt = float(np.median(np.diff(t)))
-        level = float(y[min(np.searchsorted(t, frozen), len(y) - 1)]) / dt
+        level = float(y[min(int(np.searchsorted(t, frozen)), len(y) - 1)]) / dt
         # the frozen output's error is the axis' signal change since the freeze: its scale is
         # the spread of the output about the frozen level before it
         spread = (

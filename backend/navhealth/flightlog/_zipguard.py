@@ -27,8 +27,10 @@ _EOCD64 = b"PK\x06\x06"
 _EOCD64_LEN = 56
 _CHUNK = 1 << 20
 #: what a damaged archive raises while it is opened or read
-ZIP_ERRORS = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, OSError)
-ZIP_ERRORS += (RuntimeError, ValueError, NotImplementedError, struct.error)
+ZIP_ERRORS: tuple[type[BaseException], ...] = (
+    zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, OSError,
+    RuntimeError, ValueError, NotImplementedError, struct.error,
+)  # fmt: skip
 
 
 class ZipLimitError(Exception):
@@ -38,6 +40,10 @@ class ZipLimitError(Exception):
         super().__init__(f"{member}: {message}" if member else message)
         self.member = member
         self.message = message
+
+
+#: a damaged archive or one over a limit: what a sniffer answers "not this format" to
+ZIP_OR_LIMIT_ERRORS: tuple[type[BaseException], ...] = (ZipLimitError, *ZIP_ERRORS)
 
 
 def _declared(fh: BinaryIO) -> tuple[int, int] | None:

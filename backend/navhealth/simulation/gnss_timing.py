@@ -58,7 +58,7 @@ def check_timing(
         raise ValueError(f"lever_arm_m must be 3 numbers, got {lever!r}") from None
     if len(arm) != 3 or not all(np.isfinite(a) and abs(a) <= 100.0 for a in arm):
         raise ValueError(f"lever_arm_m must be 3 finite numbers within ±100 m, got {lever!r}")
-    return Timing(float(phase), float(jitter), float(latency), arm)  # type: ignore[arg-type]
+    return Timing(float(phase), float(jitter), float(latency), arm)
 
 
 def fix_times(

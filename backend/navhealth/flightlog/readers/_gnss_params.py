@@ -43,7 +43,8 @@ def _lever(
         xyz = [_number(params, n) for n in names]
         if all(v is not None for v in xyz):
             # parameters are float32: keep micrometres, not the binary tail
-            arm = tuple(round(float(v), 6) for v in xyz)  # type: ignore[arg-type]
+            x, y, z = (round(float(v), 6) for v in xyz)  # type: ignore[arg-type]
+            arm = (x, y, z)
             src = f"{who} parameters {'/'.join(names)}"
             if max(abs(a) for a in arm) > MAX_LEVER_M:
                 return (0.0, 0.0, 0.0), (

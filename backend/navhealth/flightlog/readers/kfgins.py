@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ...kinematics.earth import radii
-from .._zipguard import ZIP_ERRORS, ZipLimitError, open_zip, read_members
+from .._zipguard import ZIP_ERRORS, ZIP_OR_LIMIT_ERRORS, ZipLimitError, open_zip, read_members
 from ..errors import Problem
 from ..limits import DEFAULT_LIMITS, Limits
 from ..log import FlightLog
@@ -148,7 +148,7 @@ def sniff(head: bytes, path: Path | None) -> bool:
                 role = _role(a)
                 if role:
                     found.add(role)
-    except (ZipLimitError, *ZIP_ERRORS):
+    except ZIP_OR_LIMIT_ERRORS:
         return False
     return {"imu", "gnss"} <= found
 

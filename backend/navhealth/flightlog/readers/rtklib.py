@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from .._zipguard import ZIP_ERRORS, ZipLimitError, open_zip, read_members
+from .._zipguard import ZIP_ERRORS, ZIP_OR_LIMIT_ERRORS, ZipLimitError, open_zip, read_members
 from ..errors import Problem
 from ..limits import DEFAULT_LIMITS, Limits
 from ..log import FlightLog
@@ -77,7 +77,7 @@ def sniff(head: bytes, path: Path | None) -> bool:
             if "manifest.json" in zf.namelist():
                 return False
             roles = _classify(zf)
-    except (ZipLimitError, *ZIP_ERRORS):
+    except ZIP_OR_LIMIT_ERRORS:
         return False
     return "pos" in roles and "tag" in roles
 
