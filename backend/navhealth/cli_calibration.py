@@ -28,18 +28,18 @@ def calibration_cache() -> CalibrationCache:
     return CalibrationCache(where or Path.home() / ".cache" / "navhealth" / "calibrations")
 
 
-def calibrate_into_cache(
+def calibrate_for(
     model: SensorModel, profile: FlightProfile, *, hours: int, seed0: int, flight_s: float
-) -> tuple[dict[str, Any], Path]:
-    """Calibrate ``model`` for ``profile`` with a progress bar and keep it in the cache."""
+) -> dict[str, Any]:
+    """Calibrate ``model`` for ``profile`` (its calibration flights' profile) with a progress
+    bar; the ``tolerances`` block."""
     from navhealth.cli import CliError, _ProgressBar
     from navhealth.diagnostics.calibration import calibrate
-    from navhealth.diagnostics.profile import model_fingerprint
 
     cal = profile.calibration_profile()
     bar = _ProgressBar(f"calibration {cal.describe()}")
     try:
-        tol = calibrate(
+        return calibrate(
             model,
             flight_hours=hours,
             profile=cal,
@@ -49,8 +49,14 @@ def calibrate_into_cache(
         )
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    path = calibration_cache().put(model_fingerprint(model), cal, tol)
-    return tol, path
+
+
+def keep_in_cache(model: SensorModel, profile: FlightProfile, tol: dict[str, Any]) -> Path:
+    """Store a calibration where analyses of flights of ``profile`` with ``model`` find it."""
+    from navhealth.diagnostics.profile import model_fingerprint
+
+    cache = calibration_cache()
+    return cache.put(model_fingerprint(model), profile.calibration_profile(), tol)
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
@@ -62,11 +68,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     model = _load_model(args.model)
     t0 = time.perf_counter()
     profile = FlightProfile(args.imu_hz, args.gnss_hz, CALIBRATION_CLASS)
-    tol, cached = calibrate_into_cache(
-        model, profile, hours=args.hours, seed0=args.seed0, flight_s=args.flight_s
-    )
-    if not args.cache:
-        cached.unlink(missing_ok=True)
+    tol = calibrate_for(model, profile, hours=args.hours, seed0=args.seed0, flight_s=args.flight_s)
     for name, thr in tol["sensors"].items():
         print(f"  {name:8s} F_S failed > {thr['failed']:.3g}, degraded > {thr['degraded']:.3g}")
     if args.out:
@@ -75,6 +77,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         Path(args.out).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
         print(f"model with tolerances: {args.out}")
     if args.cache:
+        cached = keep_in_cache(model, profile, tol)
         print(f"cached for {profile.describe()}: {cached}")
     print(f"calibrated in {time.perf_counter() - t0:.0f} s")
     return 0

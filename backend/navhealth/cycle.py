@@ -86,6 +86,8 @@ class Report:
     tolerances: dict[str, Any] = field(default_factory=dict)
     #: why some statistic had too little data (diagnostics.sufficiency); empty when none
     insufficient: list[str] = field(default_factory=list)
+    #: the flight's measured rates and class, as the tolerances were matched against them
+    profile: FlightProfile | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The ``navhealth.report/1`` document (../shared/DESIGN.md section 6)."""
@@ -107,7 +109,7 @@ class Report:
                 "glitches": self.glitches,
                 "advisories": self.advisories,
                 "summary": self.summary(),
-                "flight_profile": FlightProfile.of_log(self.log).to_json(),
+                "flight_profile": (self.profile or FlightProfile.of_log(self.log)).to_json(),
                 "warnings": list(self.tolerances.get("warnings", [])),
                 "insufficient_data": bool(self.insufficient),
                 "insufficient_data_reasons": list(self.insufficient),
@@ -347,7 +349,8 @@ def analyze_flight(
     glitches.sort(key=lambda g: g["t_s"])
 
     # backward per-sensor statistics and decisions
-    tolerances = tolerances_for(model, FlightProfile.of_log(log), calibrations)
+    profile = FlightProfile.of_log(log)
+    tolerances = tolerances_for(model, profile, calibrations)
     window_s, step_s = tolerances["window_s"], tolerances["step_s"]
     series = {
         name: sensor_series(sm.t, sm.beta_s[:, I_SENSORS + s], window_s=window_s, step_s=step_s)
@@ -442,6 +445,7 @@ def analyze_flight(
         tolerances=tolerances,
         options=options,
         insufficient=insufficient,
+        profile=profile,
     )
 
 

@@ -11,6 +11,7 @@ from fastapi.responses import FileResponse, Response
 from navhealth.accounts import deps
 from navhealth.errors import NotFound
 from navhealth.flights import service as flights_service
+from navhealth.flights.models import FlightReport
 from navhealth.sensor_model import SENSORS
 
 from .aircraft_figures import relation_text
@@ -28,21 +29,25 @@ router = APIRouter(include_in_schema=False)
 # --- flight ------------------------------------------------------------------------------------
 
 
-def _flight_or_404(request: Request, session: Any, page: Page, flight_id: str) -> Any:
+def _page_and_flight(request: Request, session: Any, flight_id: str) -> tuple[Page, Any] | Response:
+    """The signed-in page and the organisation's flight, or the response that says why not
+    (sign-in, or 404)."""
+    page = current_page(request, session)
+    if page is None:
+        return to_login(request)
     try:
-        return flights_service.get_flight(session, org_id=page.user.org_id, flight_id=flight_id)
+        flight = flights_service.get_flight(session, org_id=page.user.org_id, flight_id=flight_id)
     except NotFound:
-        return None
+        return error_page(request, page, 404, translator(page.lang)("no_flight", flight=flight_id))
+    return page, flight
 
 
 @router.get("/flights/{flight_id}")
 def flight_page(flight_id: str, request: Request, session: deps.DbSession) -> Response:
-    page = current_page(request, session)
-    if page is None:
-        return to_login(request)
-    flight = _flight_or_404(request, session, page, flight_id)
-    if flight is None:
-        return error_page(request, page, 404, translator(page.lang)("no_flight", flight=flight_id))
+    found = _page_and_flight(request, session, flight_id)
+    if isinstance(found, Response):
+        return found
+    page, flight = found
     view = flight_view(session, flight=flight)
     t = translator(page.lang)
 
@@ -85,13 +90,12 @@ def flight_page(flight_id: str, request: Request, session: deps.DbSession) -> Re
 
 @router.get("/flights/{flight_id}/report.json")
 def flight_report(flight_id: str, request: Request, session: deps.DbSession) -> Response:
-    page = current_page(request, session)
-    if page is None:
-        return to_login(request)
-    flight = _flight_or_404(request, session, page, flight_id)
-    if flight is None:
-        return error_page(request, page, 404, translator(page.lang)("no_flight", flight=flight_id))
-    report = flight_view(session, flight=flight)["report"]
+    found = _page_and_flight(request, session, flight_id)
+    if isinstance(found, Response):
+        return found
+    page, flight = found
+    row = session.get(FlightReport, flight.id)  # the report alone, not the page's whole view
+    report = None if row is None else row.report
     if report is None:
         return error_page(request, page, 404, translator(page.lang)("no_report"))
     name = f"{flight.tail}_{flight.flight_id}_report.json"
@@ -106,12 +110,10 @@ def flight_report(flight_id: str, request: Request, session: deps.DbSession) -> 
 
 @router.get("/flights/{flight_id}/log")
 def flight_log(flight_id: str, request: Request, session: deps.DbSession) -> Response:
-    page = current_page(request, session)
-    if page is None:
-        return to_login(request)
-    flight = _flight_or_404(request, session, page, flight_id)
-    if flight is None:
-        return error_page(request, page, 404, translator(page.lang)("no_flight", flight=flight_id))
+    found = _page_and_flight(request, session, flight_id)
+    if isinstance(found, Response):
+        return found
+    page, flight = found
     path = request.app.state.store.path_for(flight.sha256)
     if not path.is_file():
         return error_page(request, page, 404, translator(page.lang)("no_raw_log"))

@@ -30,6 +30,7 @@ code while a Python-side call (a test's ``build_h``) runs the new one.
 
 import numba
 
+from navhealth.estimation._model_kernels import _dcm
 from navhealth.kinematics._kernels import strapdown_step
 
 #: relative difference of consecutive step lengths above which the previous increments are
@@ -85,16 +86,7 @@ def mechanize_span(
                 dv_s[a] = dv_p[a]
                 dth_s[a] = dth_p[a]
         strapdown_step(nav, dv_c, dth_c, dv_s, dth_s, h)
-        q0, q1, q2, q3 = nav[6], nav[7], nav[8], nav[9]
-        C[0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-        C[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
-        C[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
-        C[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
-        C[1, 1] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-        C[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
-        C[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
-        C[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
-        C[2, 2] = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+        _dcm(nav, C)
         acc[0] += C[0, 0] * dv_c[0] + C[0, 1] * dv_c[1] + C[0, 2] * dv_c[2]
         acc[1] += C[1, 0] * dv_c[0] + C[1, 1] * dv_c[1] + C[1, 2] * dv_c[2]
         acc[2] += C[2, 0] * dv_c[0] + C[2, 1] * dv_c[1] + C[2, 2] * dv_c[2]
