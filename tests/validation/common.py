@@ -48,13 +48,14 @@ class Section:
     runtime_s: float = 0.0
     notes: str = ""
 
-    def markdown(self, date: str) -> str:
+    def markdown(self, date: str, revision: str = "unknown") -> str:
         head = [
             f"## {self.title}",
             "",
             f"Command: `make validate` (all studies) or "
             f"`.venv/bin/python tests/validation/run.py --only {self.name}`. "
-            f"Run {date}; seeds {self.seeds}; {self.flight_hours:.1f} simulated flight-hours; "
+            f"Run {date} on code {revision}; seeds {self.seeds}; "
+            f"{self.flight_hours:.1f} simulated flight-hours; "
             f"runtime {self.runtime_s:.0f} s.",
             "",
         ]

@@ -138,7 +138,9 @@ def write(
     for n in STUDIES:
         if n in sections:
             s = sections[n]
-            body = s.markdown(date + (" (quick)" if args.quick else ""))
+            body = s.markdown(
+                date + (" (quick)" if args.quick else ""), getattr(args, "revision", "unknown")
+            )
             hours += s.flight_hours
             ok = all(c.passed for c in s.checks)
             summ.append(f"{n} {'pass' if ok else 'FAIL'} ({sum(c.passed for c in s.checks)}/"

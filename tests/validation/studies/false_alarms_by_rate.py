@@ -14,8 +14,9 @@ RATES = (1.0, 5.0, 10.0, 20.0)
 #: 900000-900049); seeds 930000 + 1000 * rate + i, disjoint from every other seed set
 CAL_FLIGHTS = 50
 CAL_SEED0 = 930_000
-#: healthy judged flights per rate; seeds 16000 + 1000 * rate + i (disjoint from calibration)
-SEED0 = 16_000
+#: healthy judged flights per rate; seeds 40000 + 1000 * rate + i, disjoint from calibration
+#: and from every other study's seeds (all below 20000)
+SEED0 = 40_000
 CACHE = Path(__file__).resolve().parents[3] / "var" / "validation-calibrations"
 
 
@@ -98,7 +99,8 @@ def run(ctx: Context) -> Section:
         f"others calibrated here by `navhealth.diagnostics.calibration` on {n_cal} flights each "
         f"({'; '.join(cal_notes)}), kept in a calibration cache that the analyses search by "
         "model fingerprint and the flight's measured rates. The judged flights' seeds "
-        f"({SEED0} + 1000 × rate + i) sized nothing. Budgets per unit and flight-hour: failed "
+        f"({SEED0} + 1000 × rate + i) sized nothing and no other study uses them. Budgets per "
+        "unit and flight-hour: failed "
         f"{BUDGET_FAILED:g}, degraded {BUDGET_DEGRADED:g}; p is P(X ≥ count) for X Poisson "
         "with mean budget × unit flight-hours.",
         "",
