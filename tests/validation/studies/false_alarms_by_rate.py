@@ -56,19 +56,25 @@ def run(ctx: Context) -> Section:
     cache_dir = CACHE / ("quick" if ctx.quick else "full")
     cache = CalibrationCache(cache_dir)
     cal_notes = []
+    cal_hours = 0.0  # calibration flight-hours simulated in this run (not taken from the cache)
     for rate in RATES:
         if rate == 10.0:
             continue
         prof = FlightProfile(100.0, rate, CALIBRATION_CLASS)
         seeds = [CAL_SEED0 + int(1000 * rate) + i for i in range(n_cal)]
         have = cache.get(fp, prof)
-        if have is None or have["calibration"]["seeds"] != [seeds[0], seeds[-1]]:
+        reused = have is not None and have["calibration"]["seeds"] == [seeds[0], seeds[-1]]
+        if not reused:
+            cal_hours += n_cal * T / 3600
             label = f"calibrate {rate:g} Hz"
             per = ctx.map(_calibration_maxima, [(s, T, rate) for s in seeds], label)
             maxima = {s: [m[s][0] for m in per] for s in SENSORS}
             cache.put(fp, prof, calibration_block(model, maxima, profile=prof, flight_s=T,
                                                   seeds=seeds))  # fmt: skip
-        cal_notes.append(f"{rate:g} Hz: seeds {seeds[0]}–{seeds[-1]}")
+        cal_notes.append(
+            f"{rate:g} Hz: seeds {seeds[0]}–{seeds[-1]}"
+            + (", from the cache of an earlier run with these seeds" if reused else "")
+        )
     rows, checks, hours_all = [], [], 0.0
     for rate in RATES:
         seeds = [SEED0 + int(1000 * rate) + i for i in range(n)]
@@ -113,4 +119,4 @@ def run(ctx: Context) -> Section:
     ])  # fmt: skip
     judged = ", ".join(f"{SEED0 + int(1000 * r)}–{SEED0 + int(1000 * r) + n - 1}" for r in RATES)
     return Section(NAME, TITLE, body, checks, seeds=f"{judged} (calibration seeds above)",
-                   flight_hours=hours_all + n_cal * 3 * T / 3600)  # fmt: skip
+                   flight_hours=hours_all + cal_hours)  # fmt: skip
