@@ -23,14 +23,15 @@ def _progress(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-def _read_log(path: str):  # noqa: ANN202 - FlightLog, imported lazily
+def _read_log(path: str, *, truth: bool = False):  # noqa: ANN202 - FlightLog, imported lazily
+    """The log at ``path`` in any format; ``truth.csv`` read only for ``truth=True``."""
     from navhealth.flightlog import FlightLogError, read_any
 
     p = Path(path)
     if not p.is_file():
         raise CliError(f"{path}: no such file")
     try:
-        return read_any(p)  # any supported format, detected by content
+        return read_any(p, truth=truth)  # any supported format, detected by content
     except FlightLogError as exc:
         raise CliError(f"{path}: not a valid flight log\n{exc}") from None
 
@@ -97,7 +98,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     from navhealth.flightlog import summarize
 
-    log = _read_log(args.log)
+    log = _read_log(args.log, truth=True)  # validation checks every member
     print(summarize(log))
     return 0
 

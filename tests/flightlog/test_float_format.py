@@ -62,3 +62,40 @@ def test_streamed_archive_members_equal_the_formatted_members(monkeypatch):
         got = {n: zf.read(n) for n in zf.namelist()}
         assert [i.compress_type for i in zf.infolist()] == [zipfile.ZIP_DEFLATED] * len(got)
     assert got == members(log)
+
+
+def _hard_decimals(rng: np.random.Generator, n: int) -> list[str]:
+    """Decimal strings a parser can round wrong: long mantissas (17-40 digits, beyond any fast
+    path), values next to the halfway point between two doubles, subnormals, huge exponents."""
+    out = []
+    for _ in range(n):
+        k = int(rng.integers(17, 41))
+        digits = "".join(str(int(d)) for d in rng.integers(0, 10, size=k))
+        exp = int(rng.integers(-330, 300))
+        out.append(f"{'-' if rng.random() < 0.5 else ''}{digits[0]}.{digits[1:]}e{exp}")
+    x = rng.standard_normal(n // 2) * 10.0 ** rng.integers(-20, 20, size=n // 2)
+    nxt = np.nextafter(x, np.inf)
+    # the exact midpoint of two neighbouring doubles, plus and minus a hair (Python's Decimal)
+    from decimal import Decimal, getcontext
+
+    getcontext().prec = 60
+    for a, b in zip(x, nxt, strict=True):
+        mid = (Decimal(float(a)) + Decimal(float(b))) / 2
+        out += [str(mid), str(mid.next_plus()), str(mid.next_minus())]
+    return out
+
+
+def test_fast_parser_rounds_like_cpython_on_hard_strings():
+    from navhealth.flightlog._collect import Collector
+    from navhealth.flightlog._csv import _fast, parse_csv
+
+    texts = _hard_decimals(np.random.default_rng(11), 4000)
+    data = ("t\n" + "\n".join(texts) + "\n").encode("ascii")
+    assert _fast(data, len(data), 1) is not None  # the fast path took every string
+    out = Collector(10)
+    table = parse_csv("imu.csv", data, ("t",), (), out)
+    ref = np.array([float(s) for s in texts])  # CPython's correctly rounded strtod
+    assert table is not None
+    got = table.columns["t"]
+    finite = np.isfinite(ref)
+    assert got[finite].tobytes() == ref[finite].tobytes()

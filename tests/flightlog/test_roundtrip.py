@@ -145,3 +145,26 @@ def _bytes(log: FlightLog) -> bytes:
     buf = io.BytesIO()
     write_flightlog(buf, log)
     return buf.getvalue()
+
+
+def test_truth_is_read_only_when_asked_for(tmp_path):
+    """Analysis reads a simulated log without its truth member: the member is not even
+    decompressed (a corrupt one goes unnoticed), and every other part is read the same."""
+    from navhealth.flightlog import FlightLogError, read_any
+
+    log = make_log(truth=True, air=True)
+    path = tmp_path / "f.zip"
+    write_flightlog(path, log)
+    assert read_any(path, truth=False).truth is None and read_any(path).truth is not None
+    skipped = read_flightlog(path, truth=False)
+    assert skipped.truth is None
+    assert_same(dataclasses.replace(skipped, truth=log.truth), read_flightlog(path))
+    # the same archive with a truth member that is not CSV at all
+    bad = tmp_path / "bad.zip"
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(bad, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            blob = b"\xff\x00 not csv" if info.filename == "truth.csv" else src.read(info)
+            dst.writestr(info.filename, blob)
+    assert read_flightlog(bad, truth=False).truth is None
+    with pytest.raises(FlightLogError, match="truth.csv"):
+        read_flightlog(bad)

@@ -16,7 +16,6 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from scipy.stats import gumbel_r
 
 from navhealth import __version__
 from navhealth.estimation import I_SENSORS, FilterOptions, run_forward, smooth
@@ -74,6 +73,8 @@ def thresholds_from_maxima(
     The maxima of flights of ``hours_per_flight`` hours are fitted; a per-hour budget p maps
     to the per-flight exceedance probability ``1 - (1 - p)^hours``.
     """
+    from scipy.stats import gumbel_r  # here: scipy.stats costs ~1 s to import per analysis
+
     out: dict[str, dict[str, Any]] = {}
     for name, values in maxima.items():
         v = np.asarray(values, dtype=float)

@@ -12,14 +12,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.stats import chi2
+from scipy.special import chdtri  # not scipy.stats: the same quantile without ~1 s of import
 
 FloatArray = NDArray[np.float64]
 
 #: gamma^2 = 1 + 3 sqrt(2), instantaneous tolerance of beta
 GAMMA2 = 1.0 + 3.0 * math.sqrt(2.0)
 #: gross-error (glitch) threshold: the chi2(1) quantile at 1 - 1e-7
-BETA_GROSS = float(chi2.isf(1e-7, 1))
+BETA_GROSS = float(chdtri(1, 1e-7))
 
 
 def eta2(N: int, rule: str = "3sigma") -> float:
@@ -27,7 +27,7 @@ def eta2(N: int, rule: str = "3sigma") -> float:
     if rule == "3sigma":
         return 1.0 + 3.0 * math.sqrt(2.0 / N)
     if rule == "quantile":
-        return float(chi2.isf(1.35e-3, N) / N)
+        return float(chdtri(N, 1.35e-3) / N)
     raise ValueError(f"tolerance rule must be '3sigma' or 'quantile', got {rule!r}")
 
 

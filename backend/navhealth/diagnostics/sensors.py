@@ -21,9 +21,10 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
-from scipy.stats import norm
+from scipy.special import ndtr  # not scipy.stats: its import costs ~1 s per CLI run
 
 FloatArray = NDArray[np.float64]
+_SQRT_2PI = math.sqrt(2.0 * math.pi)
 
 #: default F_S window and evaluation step [s]
 WINDOW_S = 120.0
@@ -212,7 +213,7 @@ def envelope_threshold(theta: float, hours: float, budget: float = ENVELOPE_BUDG
     p = 1.0 - (1.0 - budget) ** max(hours, 1e-6)
 
     def excess(k: float) -> float:
-        return 2.0 * (norm.sf(k) + theta * k * norm.pdf(k)) - p
+        return 2.0 * (ndtr(-k) + theta * k * math.exp(-0.5 * k * k) / _SQRT_2PI) - p
 
     return float(brentq(excess, 0.5, 40.0))
 

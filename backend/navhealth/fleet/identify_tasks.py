@@ -232,7 +232,7 @@ def run_curve(job_id: str, spec: dict[str, Any], ctx: WorkerContext | None = Non
         if not path.is_file():
             raise ValueError(f"raw log of flight {fid} is missing from the store")
         try:
-            log_ = read_any(path, **dict(read_options or {}))
+            log_ = read_any(path, truth=False, **dict(read_options or {}))
         except FlightLogError as exc:
             raise ValueError(f"the stored log of flight {fid} no longer reads: {exc}") from None
         curves = flight_tau_likelihoods(

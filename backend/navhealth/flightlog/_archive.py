@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import zipfile
 import zlib
+from collections.abc import Collection
 from pathlib import Path
 from typing import BinaryIO
 
@@ -55,9 +56,16 @@ def _bad_name(name: str) -> bool:
 
 
 def read_members(
-    source: str | Path | bytes | BinaryIO, limits: Limits, out: Collector
+    source: str | Path | bytes | BinaryIO,
+    limits: Limits,
+    out: Collector,
+    skip: Collection[str] = (),
 ) -> dict[str, bytes]:
-    """The allowed members' bytes; every archive-level problem goes to ``out``."""
+    """The allowed members' bytes; every archive-level problem goes to ``out``.
+
+    Members named in ``skip`` are checked in the directory like the others but not
+    decompressed (nor returned).
+    """
     fh = _binary(source, out)
     if fh is None:
         return {}
@@ -73,13 +81,15 @@ def read_members(
             out.add(None, f"not a ZIP archive ({exc})")
             return {}
         with zf:
-            return _read(zf, limits, out)
+            return _read(zf, limits, out, skip)
     finally:
         if close:
             fh.close()
 
 
-def _read(zf: zipfile.ZipFile, limits: Limits, out: Collector) -> dict[str, bytes]:
+def _read(
+    zf: zipfile.ZipFile, limits: Limits, out: Collector, skip: Collection[str]
+) -> dict[str, bytes]:
     infos = zf.infolist()
     if len(infos) > limits.max_members:
         out.add(None, f"archive lists {len(infos)} members; at most {limits.max_members} allowed")
@@ -145,6 +155,8 @@ def _read(zf: zipfile.ZipFile, limits: Limits, out: Collector) -> dict[str, byte
     data: dict[str, bytes] = {}
     budget = limits.max_total_bytes
     for info in wanted:
+        if info.filename in skip:
+            continue
         blob = _read_bounded(zf, info, limits, budget, out)
         if blob is not None:
             data[info.filename] = blob

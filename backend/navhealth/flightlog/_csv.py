@@ -1,20 +1,21 @@
 """CSV members of format v1: a fast vectorised parser with a precise slow fallback (private).
 
-The fast path hands the whole member to numpy's C CSV parser (``np.loadtxt``), which is
-correctly rounded, checks that every row has the header's number of fields and takes about
-0.2 us per value. Only when it refuses the member does the slow path walk the lines in Python
-to name every bad line and cell (capped per check).
+The fast path hands the whole member to Arrow's C++ CSV reader (``pyarrow.csv``), whose float
+parser (fast_float) is correctly rounded, which checks that every row has the header's number
+of fields and takes about 0.05 us per value (numpy's ``loadtxt``, used before, took 0.2 us: a
+1 h log spent 1.1 s in it). Only when it refuses the member does the slow path walk the lines
+in Python to name every bad line and cell (capped per check).
 """
 
 from __future__ import annotations
 
-import io
-import warnings
 from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+from pyarrow import ArrowException, float64, py_buffer
+from pyarrow import csv as pa_csv
 
 from ._collect import Collector
 from ._kernels import MAX_CHARS, format_rows
@@ -84,26 +85,34 @@ def _check_header(
     return usable
 
 
-def _fast(data: bytes, start: int, end: int, ncols: int) -> FloatArray | None:
-    """Parse ``data[start:end]`` (whole lines, no copy) or ``None`` to ask for the slow path."""
+def _fast(data: bytes, end: int, ncols: int) -> FloatArray | None:
+    """Parse the rows ``data[start:end]`` (whole lines, no copy) or ``None`` to ask for the slow
+    path (any row Arrow refuses: a blank line, a wrong field count, a cell that is no number)."""
+    names = [f"c{j}" for j in range(ncols)]
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # "input contained no data": handled by the caller
-            arr = np.loadtxt(
-                io.BytesIO(data),
-                dtype=np.float64,
-                delimiter=",",
-                comments=None,
-                quotechar=None,
-                ndmin=2,
-                skiprows=1,
-                max_rows=None,
-            )
-    except ValueError:
+        table = pa_csv.read_csv(
+            py_buffer(data).slice(0, end),  # trailing line ends cut: they are allowed
+            read_options=pa_csv.ReadOptions(
+                skip_rows=1, column_names=names, use_threads=False, block_size=1 << 24
+            ),
+            # a blank line is a one-field row, refused, so that the slow path names it
+            parse_options=pa_csv.ParseOptions(
+                delimiter=",", quote_char=False, ignore_empty_lines=False
+            ),
+            # no null spellings: an empty cell is an error, named by the slow path
+            convert_options=pa_csv.ConvertOptions(
+                column_types=dict.fromkeys(names, float64()),
+                null_values=[],
+                strings_can_be_null=False,
+            ),
+        )
+    except (ArrowException, ValueError):
         return None
-    expected = data.count(b"\n", start, end) + 1  # loadtxt skips blank lines: count them in
-    if arr.shape[1] != ncols or arr.shape[0] != expected:
+    if table.num_columns != ncols or table.num_rows == 0:
         return None
+    arr = np.empty((table.num_rows, ncols), dtype=np.float64)
+    for j in range(ncols):
+        arr[:, j] = table.column(j).to_numpy()
     return arr
 
 
@@ -193,7 +202,7 @@ def parse_csv(
         out.add(member, "no data rows", line=2)
         return None
     ncols = len(names)
-    arr = _fast(data, start, end, ncols)
+    arr = _fast(data, end, ncols)
     if arr is not None:
         lines = np.arange(2, arr.shape[0] + 2, dtype=np.int64)
         bad = np.zeros(arr.shape, dtype=bool)

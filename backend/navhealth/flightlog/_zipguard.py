@@ -169,9 +169,12 @@ def read_member(
     )
     chunks: list[bytes] = []
     size = 0
+    # an honest header's size in one read (no chunk joins: 0.1 s on a 1 h log), still within
+    # the cap; a header that understates the size is caught by the chunked reads after it
+    first = min(info.file_size + 1, cap + 1) if info.file_size > 0 else _CHUNK
     with zf.open(info) as fh:
         while True:
-            chunk = fh.read(min(_CHUNK, cap + 1 - size))
+            chunk = fh.read(first if not chunks else min(_CHUNK, cap + 1 - size))
             if not chunk:
                 break
             chunks.append(chunk)
@@ -183,7 +186,7 @@ def read_member(
                     f"{limits.max_member_bytes} bytes per member, {limits.max_total_bytes} in "
                     f"all, compression ratio {limits.max_ratio:g})",
                 )
-    return b"".join(chunks)
+    return chunks[0] if len(chunks) == 1 else b"".join(chunks)
 
 
 def read_members(

@@ -41,8 +41,8 @@ def _is_v1(head: bytes, path: Path | None) -> bool:
         return True  # a broken ZIP is reported by the v1 reader, with its reason
 
 
-def _read_v1(source: Path | bytes, limits: Limits) -> FlightLog:
-    return read_flightlog(source, limits=limits)
+def _read_v1(source: Path | bytes, limits: Limits, truth: bool = True) -> FlightLog:
+    return read_flightlog(source, limits=limits, truth=truth)
 
 
 READERS: list[tuple[str, Sniffer, Reader]] = [("navhealth.flightlog/1", _is_v1, _read_v1)]
@@ -81,6 +81,7 @@ def read_any(
     flight_id: str | None = None,
     start_utc: str | None = None,
     limits: Limits = DEFAULT_LIMITS,
+    truth: bool = True,
 ) -> FlightLog:
     """Read a flight log of any supported format, detected by content.
 
@@ -91,6 +92,9 @@ def read_any(
     tail, flight_id, start_utc : str, optional
         Values for formats that lack them (they never override what a v1 manifest says;
         a conflicting value is an error).
+    truth : bool
+        Read a v1 log's ``truth.csv`` (simulated flights); ``False`` skips the member unread
+        (analysis never uses it: it is a large share of a simulated log's bytes).
 
     Raises
     ------
@@ -101,7 +105,8 @@ def read_any(
     data: Path | bytes = path if path is not None else head
     for name, sniff, read in READERS:
         if sniff(head, path):
-            log = read(data, limits)
+            # only format v1 carries truth; the others' readers have nothing to skip
+            log = read(data, limits) if read is not _read_v1 else _read_v1(data, limits, truth)
             if "source_format" not in log.manifest.extra:  # the report names the format
                 extra = dict(log.manifest.extra, source_format=name)
                 log = dataclasses.replace(

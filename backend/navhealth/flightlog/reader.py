@@ -77,7 +77,7 @@ def _col(table: Table, name: str) -> FloatArray:
 
 
 def read_flightlog(
-    source: str | Path | bytes | BinaryIO, *, limits: Limits = DEFAULT_LIMITS
+    source: str | Path | bytes | BinaryIO, *, limits: Limits = DEFAULT_LIMITS, truth: bool = True
 ) -> FlightLog:
     """Read a format-v1 flight log, validating everything.
 
@@ -88,6 +88,9 @@ def read_flightlog(
         seek).
     limits : Limits
         Archive-size and plausibility limits (``DEFAULT_LIMITS`` documents the defaults).
+    truth : bool
+        Read and check ``truth.csv`` when present; ``False`` leaves it compressed and unread
+        (``log.truth`` is then ``None``): analysis does not use it.
 
     Returns
     -------
@@ -103,7 +106,7 @@ def read_flightlog(
         Listing every problem found in all members, each with member, line and column.
     """
     out = Collector(limits.max_rows_per_check)
-    members = read_members(source, limits, out)
+    members = read_members(source, limits, out, skip=() if truth else ("truth.csv",))
     kwargs: dict[str, Any] | None = None
     kind: str | None = None
     if MANIFEST in members:

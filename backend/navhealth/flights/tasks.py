@@ -186,7 +186,7 @@ def _analyze(ctx: WorkerContext, job_id: str, token: str) -> dict[str, Any]:
     if not path.is_file():
         raise _Permanent(f"raw log {path.name} is missing from the store")
     try:
-        flight_log = read_any(path, **read_options)
+        flight_log = read_any(path, truth=False, **read_options)  # analysis never uses truth
     except FlightLogError as exc:
         raise _Permanent(f"the stored log no longer reads: {exc}") from None
     with ctx.sessions() as s:
