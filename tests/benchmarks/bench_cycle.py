@@ -12,6 +12,11 @@ Rows
 * Baselines measured in the same run: ``run_forward`` alone (the cycle's first step), and
   ``read_flightlog`` alone in-process and ``navhealth validate LOG`` (start-up + reading) as a
   subprocess.
+* Issue 17 item 8, the cost of ``analyze`` beyond its cycle: the end-to-end subprocess minus
+  the in-process ``analyze_flight`` (target <= 1.2 s); reading the 1 h log as analysis does
+  (``read_any(path, truth=False)``, target <= 0.5 s) and with its truth.csv; ``--plots`` on
+  top of the same run (target <= 3 s); and how many numba cache files the first CLI run of
+  this bench wrote (0 when ``make install``'s warm-up built them: no compile on first run).
 """
 
 from __future__ import annotations
@@ -26,6 +31,10 @@ import time
 from pathlib import Path
 
 TARGET_CYCLE_S = 2.0
+TARGET_OUTSIDE_S = 1.2  # analyze end to end minus analyze_flight
+TARGET_READ_S = 0.5  # reading a 1 h v1 log as analysis does
+TARGET_PLOTS_S = 3.0  # --plots on top of analyze
+BACKEND = Path(__file__).resolve().parents[2] / "backend"
 SEED = 0
 
 
@@ -35,6 +44,10 @@ def _cli() -> list[str]:
         return [str(exe)]
     found = shutil.which("navhealth")
     return [found] if found else [sys.executable, "-m", "navhealth.cli"]
+
+
+def _cache_files() -> set[Path]:
+    return set(BACKEND.rglob("*.nbi")) | set(BACKEND.rglob("*.nbc"))
 
 
 def _best_sub(cmd: list[str], repeat: int = 2) -> float:
@@ -50,7 +63,7 @@ def _best_sub(cmd: list[str], repeat: int = 2) -> float:
 def main() -> None:
     from navhealth.cycle import analyze_flight
     from navhealth.estimation import run_forward
-    from navhealth.flightlog import read_flightlog, write_flightlog
+    from navhealth.flightlog import read_any, read_flightlog, write_flightlog
     from navhealth.sensor_model import default_model
     from navhealth.simulation import simulate_flight
 
@@ -93,8 +106,19 @@ def main() -> None:
             t0 = time.perf_counter()
             read_flightlog(path)
             t_read = min(t_read, time.perf_counter() - t0)
+        t_read_an = math.inf
+        for _ in range(2):
+            t0 = time.perf_counter()
+            read_any(path, truth=False)
+            t_read_an = min(t_read_an, time.perf_counter() - t0)
         out = Path(tmp) / "report.json"
-        t_cli = _best_sub([*cli, "analyze", str(path), "--json", str(out)])
+        before = _cache_files()
+        t_first = _best_sub([*cli, "analyze", str(path), "--json", str(out)], repeat=1)
+        compiled = len(_cache_files() - before)
+        t_cli = min(t_first, _best_sub([*cli, "analyze", str(path), "--json", str(out)]))
+        t_plots = _best_sub(
+            [*cli, "analyze", str(path), "--json", str(out), "--plots", str(Path(tmp) / "p")]
+        )
         json_kb = out.stat().st_size / 1e3
         t_validate = _best_sub([*cli, "validate", str(path)])
         t_start = _best_sub([sys.executable, "-c", "import navhealth.cli, navhealth.cycle"])
@@ -124,6 +148,17 @@ def main() -> None:
     print(f"{'python -c import navhealth.cli, .cycle':<46}{t_start:>11.3f}{'':>10}"
           f"{t_start / t_validate:>11.2f}x")  # fmt: skip
     print(f"(report JSON {json_kb:.0f} kB)")
+    print()
+    outside = t_cli - best
+    rows = [
+        ("analyze end to end minus analyze_flight", outside, TARGET_OUTSIDE_S),
+        ("read_any(LOG, truth=False) (as analyze)", t_read_an, TARGET_READ_S),
+        ("analyze --plots minus analyze", t_plots - t_cli, TARGET_PLOTS_S),
+    ]
+    print(f"{'cost beyond the cycle (issue 17 item 8)':<46}{'measured s':>11}{'target s':>10}")
+    for name, t, target in rows:
+        print(f"{name:<46}{t:>11.3f}{target:>10.1f}  {'met' if t <= target else 'NOT MET'}")
+    print(f"{'numba cache files written by the first run':<46}{compiled:>11d}{0:>10d}")
     print(f"target met (cycle <= {TARGET_CYCLE_S:g} s): {best <= TARGET_CYCLE_S}")
 
 
