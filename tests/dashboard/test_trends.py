@@ -56,8 +56,48 @@ def test_prognosis_noisy_line_interval_by_hand():
     assert p.status == "to_limit"
     assert p.slope == pytest.approx(slope) and p.slope_se == pytest.approx(se)
     assert p.hours == pytest.approx(5.06 / 0.97)
-    assert p.hours_lo == pytest.approx(5.06 / (slope + t * se))
-    assert p.hours_hi == pytest.approx(5.06 / (slope - t * se))
+    # the interval: hours (from h = 4) where the line's 95 % band contains the limit, found
+    # here by brute force on a fine grid of the band inequality written out by hand
+    s2 = se**2 * 10
+    grid = np.linspace(4.0, 40.0, 360_001)
+    band = t * np.sqrt(s2 * (1 / 5 + (grid - 2.0) ** 2 / 10))
+    inside = grid[np.abs(10.0 - (1.06 + 0.97 * grid)) <= band]
+    assert p.hours_lo == pytest.approx(inside.min() - 4.0, abs=2e-4)
+    assert p.hours_hi == pytest.approx(inside.max() - 4.0, abs=2e-4)
+    # wider than the slope-only interval on the short side (the intercept is uncertain too)
+    assert p.hours_lo < 5.06 / (slope + t * se)
+
+
+def test_prognosis_interval_covers_the_true_crossing_95_percent():
+    """Monte Carlo on straight lines with Gaussian scatter (closed-form truth): the interval
+    contains the true crossing hour in 95 % of the significant cases, within binomial error."""
+    rng = np.random.default_rng(2024)
+    hits = trials = 0
+    h = np.arange(8) * 1.5
+    for _ in range(4000):
+        a, b, sd = rng.uniform(-1, 1), rng.uniform(0.05, 0.3), rng.uniform(0.2, 0.6)
+        y = a + b * h + rng.normal(0.0, sd, h.size)
+        p = prognosis(h.tolist(), y.tolist(), [("failed", 6.0)])
+        if p.status != "to_limit":
+            continue
+        trials += 1
+        true_left = (6.0 - a) / b - h[-1]
+        hits += p.hours_lo <= true_left <= p.hours_hi
+    assert trials > 2000
+    cover = hits / trials
+    assert abs(cover - 0.95) < 3 * math.sqrt(0.95 * 0.05 / trials) + 0.01, cover
+
+
+def test_bias_prognosis_both_directions():
+    from navhealth.dashboard.trends import bias_prognosis
+
+    h = [0.0, 2.0, 4.0, 6.0, 8.0]
+    up = bias_prognosis(h, [0.1, 0.5, 0.9, 1.3, 1.7], 3.0)
+    down = bias_prognosis(h, [-0.1, -0.5, -0.9, -1.3, -1.7], 3.0)
+    assert up.status == down.status == "to_limit"
+    assert up.hours == pytest.approx(down.hours) == pytest.approx((3.0 - 1.7) / 0.2)
+    assert down.slope == pytest.approx(-0.2) and down.limit == -3.0
+    assert bias_prognosis(h, [0.0, 0.1, -0.1, 0.05, -3.2], 3.0).status == "beyond"
 
 
 def test_prognosis_no_trend_beyond_and_too_few():

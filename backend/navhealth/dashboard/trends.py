@@ -3,10 +3,10 @@
 * :func:`downsample` reduces a per-flight series to about ``max_points`` by keeping each
   bucket's minimum and maximum, and **every** point beyond a tolerance, so a reduction can
   never hide a violation (STYLE §10).
-* :func:`prognosis` fits a straight line to the recent flights of the current trend segment
-  (ordinary least squares on flight hours) and extrapolates it to the next tolerance:
-  "≈ N flight hours to limit" with a 95 % interval from the slope's interval, or "no trend"
-  when the slope is not significantly positive.
+* :func:`prognosis` (from :mod:`navhealth.diagnostics.prognosis`, the one degradation model
+  of the CLI, the service and the validation) fits a straight line to the recent flights of the
+  current trend segment and gives the hours to the next tolerance with its 95 % inverse-
+  regression interval, "no trend" when the slope is not significant, "too few" otherwise.
 * :func:`sparkline` gives the points of a small SVG polyline (the fleet page's glyph).
 """
 
@@ -14,14 +14,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from functools import lru_cache
-from typing import NamedTuple
 
 import numpy as np
-from scipy import stats
+
+from navhealth.diagnostics.prognosis import Prognosis, bias_prognosis, prognosis
 
 __all__ = [
     "Prognosis",
+    "bias_prognosis",
     "downsample",
     "format_hours",
     "prognosis",
@@ -93,100 +93,6 @@ def segment_start(hours: Sequence[float], breaks: Sequence[float]) -> int:
         if h >= last:
             return i
     return len(hours)
-
-
-class Prognosis(NamedTuple):
-    """Outcome of :func:`prognosis`.
-
-    ``status`` is ``to_limit`` (a significant rising trend; ``hours`` to reach ``limit``
-    with the 95 % interval ``[hours_lo, hours_hi]``, ``hours_hi`` may be ``inf``),
-    ``beyond`` (the latest value is already past ``limit``), ``no_trend`` or ``too_few``.
-    """
-
-    status: str
-    hours: float | None
-    hours_lo: float | None
-    hours_hi: float | None
-    slope: float | None  #: per flight hour
-    slope_se: float | None
-    n: int
-    limit: float | None
-    limit_name: str | None
-
-
-def prognosis(
-    hours: Sequence[float],
-    values: Sequence[float | None],
-    limits: Sequence[tuple[str, float]],
-    *,
-    window: int = 8,
-    min_points: int = 4,
-    level: float = 0.95,
-) -> Prognosis:
-    """Fit ``values`` against ``hours`` over the last ``window`` points and extrapolate.
-
-    Parameters
-    ----------
-    hours : sequence of float
-        Flight hours at each point (cumulative, increasing), of the current segment only.
-    values : sequence of float or None
-        The statistic (None: no value, skipped).
-    limits : sequence of (name, value)
-        Tolerances in increasing order (e.g. ``[("degraded", 9.8), ("failed", 13.0)]``); the
-        prognosis aims at the first one above the fitted current value.
-    window, min_points : int
-        Points used for the fit, and the fewest that make a trend.
-    level : float
-        Two-sided confidence level of the slope interval behind the hours interval.
-
-    Returns
-    -------
-    Prognosis
-    """
-    pts = [
-        (float(h), float(v))
-        for h, v in zip(hours, values, strict=True)
-        if v is not None and math.isfinite(float(v)) and h is not None
-    ][-window:]
-    n = len(pts)
-    lims = sorted((float(v), name) for name, v in limits if v is not None)
-    if not lims:
-        return Prognosis("no_trend", None, None, None, None, None, n, None, None)
-    if n and pts[-1][1] >= lims[-1][0]:
-        return Prognosis("beyond", 0.0, 0.0, 0.0, None, None, n, lims[-1][0], lims[-1][1])
-    if n < min_points:
-        return Prognosis("too_few", None, None, None, None, None, n, None, None)
-    x = np.array([p[0] for p in pts])
-    y = np.array([p[1] for p in pts])
-    xm = x.mean()
-    sxx = float(((x - xm) ** 2).sum())
-    if sxx <= 0.0:
-        return Prognosis("too_few", None, None, None, None, None, n, None, None)
-    slope = float(((x - xm) * (y - y.mean())).sum() / sxx)
-    intercept = float(y.mean() - slope * xm)
-    resid = y - (intercept + slope * x)
-    s2 = float((resid**2).sum() / (n - 2))
-    se = math.sqrt(s2 / sxx)
-    now = intercept + slope * float(x[-1])
-    target = next(((v, name) for v, name in lims if v > now), None)
-    if target is None:
-        return Prognosis("beyond", 0.0, 0.0, 0.0, slope, se, n, lims[-1][0], lims[-1][1])
-    limit, name = target
-    t_crit = _t_quantile(0.5 + level / 2.0, n - 2)
-    if slope <= 0.0 or (se > 0.0 and slope / se < t_crit):
-        return Prognosis("no_trend", None, None, None, slope, se, n, limit, name)
-    gap = limit - now
-    h = gap / slope
-    lo = gap / (slope + t_crit * se)
-    hi_slope = slope - t_crit * se
-    hi = gap / hi_slope if hi_slope > 0.0 else math.inf
-    return Prognosis("to_limit", h, lo, hi, slope, se, n, limit, name)
-
-
-@lru_cache(maxsize=256)
-def _t_quantile(q: float, df: int) -> float:
-    """Student-t quantile (cached: a page asks for the same few over and over)."""
-    return float(stats.t.ppf(q, df))
 
 
 def sparkline(values: Sequence[float | None], *, width: float = 80, height: float = 18) -> str:
