@@ -12,6 +12,7 @@ from navhealth.db import Base
 def import_models() -> type[Base]:
     """Import every domain's models; returns ``Base`` with the complete metadata."""
     import navhealth.accounts.models
+    import navhealth.calibrations.models
     import navhealth.fleet.models
     import navhealth.flights.models  # noqa: F401
 

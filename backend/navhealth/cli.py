@@ -219,7 +219,7 @@ def _write_plots(report, directory: str) -> list[Path]:  # noqa: ANN001
 def cmd_analyze(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from navhealth.cli_calibration import calibrate_for, calibration_cache, keep_in_cache
+    from navhealth.cli_calibration import calibrate_for, calibration_cache
     from navhealth.cycle import analyze_flight
     from navhealth.diagnostics.calibration import CALIBRATION_SEED0
     from navhealth.diagnostics.profile import FlightProfile
@@ -232,10 +232,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     profile = FlightProfile.of_log(log)
     if args.calibrate and not tolerances_for(model, profile, cache)["applies"]:
         _progress(f"no tolerances calibrated for {profile.describe()} and this model: calibrating")
-        tol = calibrate_for(
-            model, profile, hours=args.calibration_hours, seed0=CALIBRATION_SEED0, flight_s=3600.0
+        calibrate_for(
+            model,
+            profile,
+            hours=args.calibration_hours,
+            seed0=CALIBRATION_SEED0,
+            flight_s=3600.0,
+            cache=cache,
         )
-        keep_in_cache(model, profile, tol)
     try:
         report = analyze_flight(log, model, progress=_ProgressBar("cycle"), calibrations=cache)
     except ValueError as exc:

@@ -29,46 +29,59 @@ def calibration_cache() -> CalibrationCache:
 
 
 def calibrate_for(
-    model: SensorModel, profile: FlightProfile, *, hours: int, seed0: int, flight_s: float
+    model: SensorModel,
+    profile: FlightProfile,
+    *,
+    hours: int,
+    seed0: int,
+    flight_s: float,
+    cache: CalibrationCache | None = None,
 ) -> dict[str, Any]:
     """Calibrate ``model`` for ``profile`` (its calibration flights' profile) with a progress
-    bar; the ``tolerances`` block."""
+    bar; the ``tolerances`` block, also kept in ``cache`` when given (through
+    :func:`~navhealth.diagnostics.on_demand.calibrate_and_cache`, the function the service's
+    calibration job runs)."""
     from navhealth.cli import CliError, _ProgressBar
     from navhealth.diagnostics.calibration import calibrate
+    from navhealth.diagnostics.on_demand import CalibrationSize, calibrate_and_cache
 
     cal = profile.calibration_profile()
     bar = _ProgressBar(f"calibration {cal.describe()}")
+
+    def progress(i: int, n: int) -> None:
+        bar(f"{i}/{n} flights", i / n)
+
     try:
+        if cache is not None:
+            size = CalibrationSize(flights=hours, flight_s=flight_s, seed0=seed0)
+            return calibrate_and_cache(
+                model, profile, cache=cache, size=size, progress=progress
+            ).block
         return calibrate(
             model,
             flight_hours=hours,
             profile=cal,
             flight_s=flight_s,
             seed0=seed0,
-            progress=lambda i, n: bar(f"{i}/{n} flights", i / n),
+            progress=progress,
         )
     except ValueError as exc:
         raise CliError(str(exc)) from None
 
 
-def keep_in_cache(model: SensorModel, profile: FlightProfile, tol: dict[str, Any]) -> Path:
-    """Store a calibration where analyses of flights of ``profile`` with ``model`` find it."""
-    from navhealth.diagnostics.profile import model_fingerprint
-
-    cache = calibration_cache()
-    return cache.put(model_fingerprint(model), profile.calibration_profile(), tol)
-
-
 def cmd_calibrate(args: argparse.Namespace) -> int:
     from navhealth.cli import CliError, _load_model
-    from navhealth.diagnostics.profile import CALIBRATION_CLASS, FlightProfile
+    from navhealth.diagnostics.profile import CALIBRATION_CLASS, FlightProfile, model_fingerprint
 
     if not args.out and not args.cache:
         raise CliError("say where the tolerances go: --out M.json, --cache, or both")
     model = _load_model(args.model)
     t0 = time.perf_counter()
     profile = FlightProfile(args.imu_hz, args.gnss_hz, CALIBRATION_CLASS)
-    tol = calibrate_for(model, profile, hours=args.hours, seed0=args.seed0, flight_s=args.flight_s)
+    cache = calibration_cache() if args.cache else None
+    tol = calibrate_for(
+        model, profile, hours=args.hours, seed0=args.seed0, flight_s=args.flight_s, cache=cache
+    )
     for name, thr in tol["sensors"].items():
         print(f"  {name:8s} F_S failed > {thr['failed']:.3g}, degraded > {thr['degraded']:.3g}")
     if args.out:
@@ -76,8 +89,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         data["tolerances"] = tol
         Path(args.out).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
         print(f"model with tolerances: {args.out}")
-    if args.cache:
-        cached = keep_in_cache(model, profile, tol)
+    if cache is not None:
+        cached = cache.path(model_fingerprint(model), profile.calibration_profile())
         print(f"cached for {profile.describe()}: {cached}")
     print(f"calibrated in {time.perf_counter() - t0:.0f} s")
     return 0

@@ -48,6 +48,14 @@ class Settings(BaseSettings):
     #: flight-hours since its last one; 0 (default) only on request (POST .../identify), so the
     #: demo seeding and the tests do not pay for it
     identify_after_hours: float = Field(default=0.0, ge=0)
+    #: queue a calibration job when a flight is analysed under a (model, profile) that has no
+    #: calibrated tolerances, and when a unit's model is adopted (docs/operations.md)
+    calibrate_on_demand: bool = True
+    #: size of such a calibration: healthy simulated flights, their length [s], first seed
+    #: (the defaults are ``navhealth calibrate``'s; tests use 10 flights of 600 s)
+    calibration_flights: int = Field(default=50, ge=10)
+    calibration_flight_s: float = Field(default=3600.0, ge=600.0, le=36000.0)
+    calibration_seed0: int = Field(default=900_000, ge=0)
     #: signing key for session cookies and CSRF tokens (set it in production)
     secret_key: str = "dev-insecure-change-me"
     session_cookie: str = "navhealth_session"

@@ -8,7 +8,7 @@ report (``sensors``, ``advisories``).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,7 +37,7 @@ from navhealth.diagnostics.sensors import (
     sensor_series,
 )
 from navhealth.diagnostics.sufficiency import mark_insufficient
-from navhealth.diagnostics.tolerances import tolerances_for
+from navhealth.diagnostics.tolerances import tolerance_source, tolerances_for
 from navhealth.estimation import (
     CHANNELS,
     I_SENSORS,
@@ -120,6 +120,9 @@ class Report:
                     "rule": self.options.tolerance_rule,
                     "beta_gross": BETA_GROSS,
                     "sensors": self.tolerances,
+                    "source": tolerance_source(self.tolerances, self.model, self.profile)
+                    if self.tolerances
+                    else None,
                 },
                 "model_used": self.model.to_dict(),
                 "options": {
@@ -294,6 +297,7 @@ def analyze_flight(
     *,
     progress: Progress = _no_progress,
     calibrations: CalibrationCache | None = None,
+    earlier_models: Sequence[SensorModel] = (),
 ) -> Report:
     """Run the unified cycle on one validated flight log.
 
@@ -312,6 +316,10 @@ def analyze_flight(
         Tolerances calibrated on demand for a model and flight profile; the flight's profile
         is checked against every candidate's record (:func:`tolerances_for`), and a flight
         judged with tolerances not calibrated for it carries ``warnings`` in its report.
+    earlier_models : sequence of SensorModel, optional
+        Models the flight's unit was judged under before ``model``, newest first: until
+        ``model`` has a calibration for this profile, the flight is judged under the last of
+        them that has one (a tuned model under its prior's), and the report says so.
 
     Returns
     -------
@@ -350,7 +358,7 @@ def analyze_flight(
 
     # backward per-sensor statistics and decisions
     profile = FlightProfile.of_log(log)
-    tolerances = tolerances_for(model, profile, calibrations)
+    tolerances = tolerances_for(model, profile, calibrations, earlier_models)
     window_s, step_s = tolerances["window_s"], tolerances["step_s"]
     series = {
         name: sensor_series(sm.t, sm.beta_s[:, I_SENSORS + s], window_s=window_s, step_s=step_s)

@@ -143,6 +143,7 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
     app.state.login_throttle = _login_throttle(settings)
 
     from navhealth.accounts.endpoints import router as accounts_router
+    from navhealth.calibrations.endpoints import router as calibrations_router
     from navhealth.fleet.endpoints import router as fleet_router
     from navhealth.fleet.identify_endpoints import router as identify_router
     from navhealth.flights.endpoints import router as flights_router
@@ -151,6 +152,7 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
     app.include_router(flights_router)
     app.include_router(fleet_router)
     app.include_router(identify_router)
+    app.include_router(calibrations_router)
     from navhealth.dashboard.pages import router as dashboard_router
 
     app.include_router(dashboard_router)  # dashboard pages and static files (issue 6)

@@ -1,8 +1,10 @@
 """Job runners: the in-server process pool (``NAVHEALTH_QUEUE=local``) and Celery on Redis.
 
-Both run :func:`navhealth.flights.tasks.run_job` with a job id and nothing else, and the
+Both run :func:`navhealth.flights.tasks.run_job` with a job id and nothing else, the
 identification jobs of :mod:`navhealth.fleet.identify_tasks`: a step, the per-flight tasks it
-asks for (one pool task each, or a Celery chord whose body is the next step), the step again.
+asks for (one pool task each, or a Celery chord whose body is the next step), the step again,
+and the calibration jobs of :mod:`navhealth.calibrations.tasks` (one task each), sent as soon
+as the analysis or identification that queued them is over.
 The API process owns a :class:`Sweeper` thread that re-sends jobs left behind by a crash, at
 start and every ``NAVHEALTH_SWEEP_INTERVAL_S``.
 """
@@ -21,6 +23,8 @@ from typing import Any, Protocol
 
 from sqlalchemy.orm import Session, sessionmaker
 
+from navhealth.calibrations import service as calibrations
+from navhealth.calibrations import tasks as calibration_tasks
 from navhealth.config import Settings
 from navhealth.fleet import identify_tasks
 from navhealth.flights import tasks
@@ -33,6 +37,7 @@ class Runner(Protocol):
 
     def submit(self, job_id: str) -> None: ...
     def submit_identification(self, job_id: str) -> None: ...
+    def submit_calibration(self, job_id: str) -> None: ...
     def pending(self, job_id: str) -> bool: ...
     def healthy(self) -> tuple[bool, str]: ...
     def close(self) -> None: ...
@@ -59,6 +64,10 @@ def _pool_ident_step(job_id: str) -> identify_tasks.StepOutcome:
 
 def _pool_ident_curve(job_id: str, spec: dict[str, Any]) -> str:
     return identify_tasks.run_curve(job_id, spec)
+
+
+def _pool_calibrate(job_id: str) -> str:
+    return calibration_tasks.run_calibration(job_id)
 
 
 class LocalRunner:
@@ -134,6 +143,39 @@ class LocalRunner:
             tasks.fail_unexpected(self.sessions, job_id, f"{type(exc).__name__}: {exc}")
         elif fut.result() == "retry":
             self.submit(job_id)
+        elif fut.result() == "succeeded":
+            self._send_calibrations()
+
+    # calibration: one pool task per job, sent once the analysis that queued it is stored
+
+    def _send_calibrations(self) -> None:
+        try:
+            calibrations.send_new(self.sessions, self.submit_calibration)
+        except Exception:  # the sweeper sends it later
+            log.exception("sending the queued calibrations failed")
+
+    def submit_calibration(self, job_id: str) -> None:
+        with self._lock:
+            if self._closed or job_id in self._inflight:
+                return
+            fut, gen = self._submit_pool(_pool_calibrate, job_id)
+            self._inflight[job_id] = gen
+        fut.add_done_callback(lambda f: self._calibration_done(job_id, gen, f))
+
+    def _calibration_done(self, job_id: str, generation: int, fut: Future[str]) -> None:
+        self._release(job_id)
+        if fut.cancelled():
+            return
+        exc = fut.exception()
+        if isinstance(exc, BrokenProcessPool):
+            self._rebuild(generation)
+            if calibration_tasks.requeue_lost(self.sessions, job_id, "worker process died"):
+                self.submit_calibration(job_id)
+        elif exc is not None:
+            log.error("calibration %s raised in the pool: %r", job_id, exc)
+            calibration_tasks.fail_unexpected(self.sessions, job_id, f"{type(exc).__name__}: {exc}")
+        elif fut.result() == "retry":
+            self.submit_calibration(job_id)
 
     # identification: the step runs in the pool; its per-flight tasks are pool tasks each, and
     # the last of them to finish sends the step again. The job id stays in ``_inflight`` until
@@ -174,6 +216,8 @@ class LocalRunner:
         outcome = fut.result()
         if outcome.kind != "fanout" or self._closed:  # closed: the sweeper resumes it later
             self._release(job_id)
+            if outcome.kind == "succeeded":  # an adopted model queues its calibrations
+                self._send_calibrations()
             return
         left = [len(outcome.specs)]
         lost = [False]
@@ -216,6 +260,19 @@ class LocalRunner:
 TASK_NAME = "navhealth.run_job"
 IDENT_STEP = "navhealth.identify_step"
 IDENT_CURVE = "navhealth.identify_curve"
+CALIBRATE = "navhealth.calibrate"
+
+
+def _send_calibrations_from_worker(app: Any, queue: str) -> None:
+    """In a Celery worker, after an analysis or identification: send the calibrations it
+    queued (the sweeper sends any this misses)."""
+    try:
+        calibrations.send_new(
+            tasks.context().sessions,
+            lambda job_id: app.send_task(CALIBRATE, args=[job_id], queue=queue),
+        )
+    except Exception:
+        log.exception("sending the queued calibrations failed")
 
 
 @lru_cache(maxsize=4)
@@ -244,6 +301,15 @@ def celery_app(broker_url: str, queue: str, max_attempts: int) -> Any:
         outcome = tasks.run_job(job_id)
         if outcome == "retry":
             raise self.retry(countdown=min(30, 2 ** (self.request.retries or 0)))
+        if outcome == "succeeded":
+            _send_calibrations_from_worker(app, app.conf.task_default_queue)
+        return outcome
+
+    @app.task(name=CALIBRATE, bind=True, max_retries=max_attempts)
+    def calibrate_task(self: Any, job_id: str) -> str:
+        outcome = calibration_tasks.run_calibration(job_id)
+        if outcome == "retry":
+            raise self.retry(countdown=min(30, 2 ** (self.request.retries or 0)))
         return outcome
 
     @app.task(name=IDENT_CURVE, ignore_result=False, acks_late=True)
@@ -260,6 +326,8 @@ def celery_app(broker_url: str, queue: str, max_attempts: int) -> Any:
                 group(identify_curve_task.si(job_id, spec) for spec in outcome.specs),
                 identify_step_task.si(job_id),
             ).apply_async()
+        elif outcome.kind == "succeeded":
+            _send_calibrations_from_worker(app, app.conf.task_default_queue)
         return outcome.kind
 
     @worker_process_init.connect(weak=False)
@@ -286,6 +354,9 @@ class CeleryRunner:
 
     def submit_identification(self, job_id: str) -> None:
         self.app.send_task(IDENT_STEP, args=[job_id], queue=self.settings.celery_queue)
+
+    def submit_calibration(self, job_id: str) -> None:
+        self.app.send_task(CALIBRATE, args=[job_id], queue=self.settings.celery_queue)
 
     def pending(self, job_id: str) -> bool:
         return False
@@ -347,8 +418,14 @@ class Sweeper(threading.Thread):
         submit = getattr(self.runner, "submit_identification", None)  # a test's runner may lack it
         if submit is None:
             return sent
-        return sent + identify_tasks.sweep(
+        sent += identify_tasks.sweep(
             self.sessions, self.settings, submit, all_queued=all_queued, skip=self.runner.pending
+        )
+        calibrate = getattr(self.runner, "submit_calibration", None)
+        if calibrate is None:
+            return sent
+        return sent + calibration_tasks.sweep(
+            self.sessions, self.settings, calibrate, all_queued=all_queued, skip=self.runner.pending
         )
 
     def sweep_orphans(self) -> tuple[int, int]:

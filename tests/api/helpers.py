@@ -60,6 +60,8 @@ def service_settings(url: str, data_dir: Path, **over: Any) -> Settings:
         "job_stale_s": 4.0,
         "sweep_interval_s": 1.0,
         "max_attempts": 3,
+        # tests opt in to calibration jobs (and a reduced size): test_calibration_jobs.py
+        "calibrate_on_demand": False,
     }
     values.update(over)
     return Settings(**values)

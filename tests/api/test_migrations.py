@@ -65,6 +65,7 @@ def test_upgrade_from_empty_check_and_step_down_and_back(empty_db):
             "identified_parameters",
             "tau_curve_sets",
             "identification_jobs",
+            "calibration_jobs",
         } <= tables
         script = ScriptDirectory.from_config(cfg)
         prev = script.get_revision(head_revision()).down_revision

@@ -30,6 +30,8 @@ def settings_for(tmp: Path, **over: Any) -> Settings:
         "secret_key": "dashboard-test-secret",
         "job_stale_s": 30.0,
         "sweep_interval_s": 0.0,
+        # tests opt in to calibration jobs (and a reduced size): test_calibration_jobs.py
+        "calibrate_on_demand": False,
     }
     values.update(over)
     return Settings(**values)

@@ -70,6 +70,7 @@ def server(tmp_path_factory, browser):
         "NAVHEALTH_COOKIE_SECURE": "false",
         "NAVHEALTH_POOL_WORKERS": "1",
         "NAVHEALTH_SECRET_KEY": "e2e-secret",
+        "NAVHEALTH_CALIBRATE_ON_DEMAND": "false",  # no Monte Carlo behind the browser tests
     }
     exe = Path(sys.executable).with_name("navhealth")
     log = open(tmp / "server.log", "w")  # noqa: SIM115 - closed below

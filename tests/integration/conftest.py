@@ -74,11 +74,12 @@ def celery_env(tmp_path):
         "NAVHEALTH_CELERY_QUEUE": queue,
         "NAVHEALTH_JOB_STALE_S": "4",
         "NAVHEALTH_MAX_ATTEMPTS": "3",
+        "NAVHEALTH_CALIBRATE_ON_DEMAND": "false",
     }
     workers: list[WorkerProcess] = []
 
-    def start_worker() -> WorkerProcess:
-        w = WorkerProcess(env, tmp_path / "worker.log")
+    def start_worker(**extra_env: str) -> WorkerProcess:
+        w = WorkerProcess({**env, **extra_env}, tmp_path / "worker.log")
         workers.append(w)
         return w
 

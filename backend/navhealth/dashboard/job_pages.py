@@ -137,19 +137,23 @@ def jobs_page(request: Request, session: deps.DbSession, status: str | None = No
     page = current_page(request, session)
     if page is None:
         return to_login(request)
+    from navhealth.calibrations import service as calibrations
     from navhealth.fleet import identify
 
     rows = jobs_rows(session, org_id=page.user.org_id)
     ident_rows = identify.job_rows(session, org_id=page.user.org_id)  # per unit serial
+    cal_rows = calibrations.job_rows(session, org_id=page.user.org_id)  # per model and profile
     counts: dict[str, int] = {}
-    for r in rows + ident_rows:
+    for r in rows + ident_rows + cal_rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
     if status:
         rows = [r for r in rows if r["status"] == status]
         ident_rows = [r for r in ident_rows if r["status"] == status]
+        cal_rows = [r for r in cal_rows if r["status"] == status]
     return render(
-        request, "jobs.html", page, rows=rows, ident_rows=ident_rows, counts=counts, status=status
-    )
+        request, "jobs.html", page, rows=rows, ident_rows=ident_rows, cal_rows=cal_rows,
+        counts=counts, status=status,
+    )  # fmt: skip
 
 
 @router.post("/jobs/{job_id}/retry")

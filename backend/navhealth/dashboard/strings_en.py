@@ -196,6 +196,10 @@ EN: dict[str, str | tuple[str, ...]] = {
     "unit_serial": "Unit",
     "trigger": "Trigger",
     "flight_tasks": "Flight tasks",
+    "calibration_jobs": "Calibration of tolerances (model fingerprint, flight profile)",
+    "model_fingerprint": "Model",
+    "flight_profile": "Profile",
+    "calibration_size": "Simulated flights",
     "identify_unit": "Identify the model (likelihood)",
     "tolerance_warning": "Tolerances",
     "tolerance_warning_title": "the verdicts below were judged with tolerances not calibrated "

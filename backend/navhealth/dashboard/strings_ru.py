@@ -198,6 +198,10 @@ RU: dict[str, str | tuple[str, ...]] = {
     "unit_serial": "Блок",
     "trigger": "Причина",
     "flight_tasks": "Задачи по полётам",
+    "calibration_jobs": "Калибровка допусков (отпечаток модели, профиль полёта)",
+    "model_fingerprint": "Модель",
+    "flight_profile": "Профиль",
+    "calibration_size": "Моделируемые полёты",
     "identify_unit": "Идентифицировать модель (правдоподобие)",
     "tolerance_warning": "Допуски",
     "tolerance_warning_title": "состояния ниже оценены по допускам, откалиброванным не для "

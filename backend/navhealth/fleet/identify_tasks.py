@@ -178,6 +178,13 @@ def _finish(
                     {sn: (result.model.identified or {}).get(sn) for sn in changed}
                 ),
             )
+        if version is not None:  # its tolerances, for the profiles the unit flies (issue 15.3)
+            from navhealth.calibrations import service as calibrations
+
+            calibrations.after_adoption(
+                s, org_id=job.org_id, serial=job.unit_serial, aircraft_id=job.aircraft_id,
+                model=result.model, model_version_id=version.id, settings=ctx.settings,
+            )  # fmt: skip
         job.model_version_id = version.id if version else None
         job.result = {
             "adopted": sorted(changed),

@@ -171,8 +171,8 @@ def _progress(ctx: WorkerContext, job_id: str, token: str) -> Callable[[str, flo
 
 
 def _analyze(ctx: WorkerContext, job_id: str, token: str) -> dict[str, Any]:
+    from navhealth.calibrations import service as calibrations_service
     from navhealth.cycle import analyze_flight
-    from navhealth.diagnostics.calibration_cache import CalibrationCache
     from navhealth.flightlog import FlightLogError, read_any
 
     from .series import build_series
@@ -199,12 +199,24 @@ def _analyze(ctx: WorkerContext, job_id: str, token: str) -> dict[str, Any]:
             )
         except ValueError as exc:
             raise _Permanent(str(exc)) from None
+        # until a tuned version has its own calibration, the last calibrated one judges
+        earlier = calibrations_service.earlier_models(
+            s,
+            aircraft_id=aircraft_id,
+            version_id=version_id,
+            manifest_model=flight_log.manifest.sensor_model,
+        )
     progress = _progress(ctx, job_id, token)
     t0 = time.perf_counter()
     try:
         # tolerances calibrated on demand for a model and profile live beside the raw logs
-        calibrations = CalibrationCache(ctx.settings.data_dir / "calibrations")
-        report = analyze_flight(flight_log, model, progress=progress, calibrations=calibrations)
+        report = analyze_flight(
+            flight_log,
+            model,
+            progress=progress,
+            calibrations=calibrations_service.cache_of(ctx.settings),
+            earlier_models=earlier,
+        )
     except ValueError as exc:
         raise _Permanent(f"analysis failed: {exc}") from None
     doc = report.to_json()
@@ -230,6 +242,7 @@ def _finish(ctx: WorkerContext, job_id: str, token: str, out: dict[str, Any]) ->
             log.warning("job %s was taken over or finished elsewhere; result dropped", job_id)
             return False
         flight = s.get_one(Flight, job.flight_id)
+        _queue_calibration(ctx, s, flight, out)
         service.store_results(
             s,
             flight=flight,
@@ -261,6 +274,21 @@ def _finish(ctx: WorkerContext, job_id: str, token: str, out: dict[str, Any]) ->
         job.duration_s = out["seconds"]
         job.error = None
     return True
+
+
+def _queue_calibration(ctx: WorkerContext, s: Session, flight: Flight, out: dict[str, Any]) -> None:
+    """A flight judged without tolerances calibrated for its model and profile queues that
+    calibration (one job per key; the report names it); never fails the analysis."""
+    from navhealth.calibrations import service as calibrations_service
+
+    try:
+        with s.begin_nested():
+            calibrations_service.after_analysis(
+                s, org_id=flight.org_id, flight_id=flight.id, aircraft_id=flight.aircraft_id,
+                model=out["model"], report=out["doc"], settings=ctx.settings,
+            )  # fmt: skip
+    except Exception:
+        log.exception("queueing the calibration after flight %s failed", flight.id)
 
 
 def _fail(ctx: WorkerContext, job_id: str, token: str, reason: str, *, permanent: bool) -> str:

@@ -1,0 +1,213 @@
+"""Calibration of tolerances as a job (issue 14 item 4, issue 15 item 3), on a reduced size.
+
+Flights of 50 Hz IMU / 5 Hz GNSS under the default model have no calibration (the packaged one
+is for 100 Hz / 10 Hz): the first analyses queue one calibration job for the key and say so in
+their reports; the job fills the cache with the block ``navhealth calibrate --cache`` makes; a
+later flight is judged under it and says so. An adopted unit model queues its own calibration,
+and until it exists a flight is judged under the last calibrated version's tolerances.
+
+The deterministic tests run the jobs in this process (a runner that only records what it is
+sent); one test runs them on the real local pool.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from fastapi.testclient import TestClient
+from sqlalchemy import select
+
+from navhealth.calibrations import service as calibrations
+from navhealth.calibrations.models import CalibrationJob
+from navhealth.calibrations.tasks import run_calibration
+from navhealth.db import make_engine, make_sessionmaker
+from navhealth.diagnostics.calibration_cache import CalibrationCache
+from navhealth.diagnostics.profile import FlightProfile, model_fingerprint
+from navhealth.flights.tasks import WorkerContext, run_job
+from navhealth.main import create_app
+from navhealth.sensor_model import default_model
+from navhealth.storage import RawStore
+
+from .helpers import auth, make_org, new_database, service_settings, upload, wait_job
+
+#: a reduced calibration: 10 flights of 10 minutes (about 5 s warm on this machine)
+REDUCED = {"calibrate_on_demand": True, "calibration_flights": 10, "calibration_flight_s": 600.0}
+PROFILE = FlightProfile(50.0, 5.0, "maneuvering")
+KEY = PROFILE.key()
+MID_FP = model_fingerprint(default_model())
+
+
+def _zip(seed: int, tail: str, day: int) -> bytes:
+    """A 10-minute healthy flight at 50 Hz IMU / 5 Hz GNSS, default model (none in manifest)."""
+    from navhealth.flightlog import write_flightlog
+    from navhealth.simulation import simulate_flight
+
+    log = simulate_flight(
+        duration_s=600.0, seed=seed, imu_hz=50.0, gnss_hz=5.0, tail=tail,
+        flight_id=f"{tail}-{seed}", imu_serial=f"IMU-{tail}",
+        start_utc=f"2026-12-{day:02d}T08:00:00Z",
+    )  # fmt: skip
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / "f.zip"
+        write_flightlog(p, log)
+        return p.read_bytes()
+
+
+class _Recorder:
+    """A runner that records what it is sent; the test runs the jobs itself, in order."""
+
+    name = "recorder"
+
+    def __init__(self) -> None:
+        self.sent: list[str] = []
+
+    def submit(self, job_id: str) -> None:
+        self.sent.append(job_id)
+
+    submit_identification = submit_calibration = submit
+
+    def pending(self, job_id: str) -> bool:
+        return False
+
+    def healthy(self) -> tuple[bool, str]:
+        return True, "recorder"
+
+    def close(self) -> None:
+        return None
+
+
+def _rows(url: str) -> list[CalibrationJob]:
+    engine = make_engine(url)
+    try:
+        with make_sessionmaker(engine)() as s:
+            return list(s.scalars(select(CalibrationJob).order_by(CalibrationJob.created_at)))
+    finally:
+        engine.dispose()
+
+
+def _analyse(client, key, ctx, seed, tail, day):
+    ids = upload(client, key, _zip(seed, tail, day)).json()
+    assert run_job(ids["job"], ctx) == "succeeded"
+    r = client.get(f"/api/v1/flights/{ids['flight']}/report", headers=auth(key))
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+def test_calibration_job_per_key_fills_the_cache_and_follows_an_adopted_model(
+    tmp_path, warm_numba, monkeypatch
+):
+    url, drop = new_database("sqlite", tmp_path)
+    settings = service_settings(url, tmp_path / "data", sweep_interval_s=0.0, **REDUCED)
+    org_id, key = make_org(url)
+    sessions = make_sessionmaker(make_engine(url))
+    ctx = WorkerContext(settings, sessions, RawStore(settings.data_dir), os.getpid())
+    cache = CalibrationCache(settings.data_dir / "calibrations")
+    try:
+        with TestClient(create_app(settings, runner=_Recorder())) as client:
+            # two flights of the same profile, no calibration: one job for the key
+            first = [_analyse(client, key, ctx, 700 + d, "CAL-0001", d) for d in (1, 2)]
+            (job,) = _rows(url)
+            assert (job.model_fingerprint, job.profile_key, job.trigger) == (MID_FP, KEY, "flight")
+            assert (job.status, job.flights, job.flight_s) == ("queued", 10, 600.0)
+            for rep in first:
+                src = rep["tolerances"]["source"]
+                assert src["calibrated"] is False and src["flight_profile"] == KEY
+                assert src["calibration_job"]["id"] == job.id
+                assert any(job.id in w for w in rep["warnings"])
+                assert any("GNSS at 5 Hz" in w for w in rep["warnings"])
+
+            # the job runs the CLI's calibration and fills the cache; its progress reaches 1
+            assert run_calibration(job.id, ctx) == "succeeded"
+            body = client.get(f"/api/v1/calibration-jobs/{job.id}", headers=auth(key)).json()
+            assert body["status"] == "succeeded" and body["progress"] == 1.0, body
+            assert body["result"]["outcome"] == "calibrated"
+            block = cache.get(MID_FP, PROFILE)
+            assert block is not None and block["calibrated_for"]["gnss_hz"] == 5.0
+            assert block["calibration"]["flights"] == 10
+            assert run_calibration(job.id, ctx) == "skipped"  # over: not run twice
+
+            # the CLI makes the same block from the same size and seeds (wall time aside)
+            from navhealth.cli import main as cli_main
+
+            monkeypatch.setenv("NAVHEALTH_CALIBRATION_DIR", str(tmp_path / "cli-cache"))
+            argv = ["calibrate", "--hours", "10", "--flight-s", "600", "--imu-hz", "50"]
+            assert cli_main([*argv, "--gnss-hz", "5", "--cache"]) == 0
+            cli_block = CalibrationCache(tmp_path / "cli-cache").get(MID_FP, PROFILE)
+            assert cli_block is not None
+            for b in (block, cli_block):
+                b["calibration"].pop("seconds")
+            assert json.dumps(cli_block, sort_keys=True) == json.dumps(block, sort_keys=True)
+
+            # a later flight is judged under the calibration and says so; no new job
+            later = _analyse(client, key, ctx, 703, "CAL-0001", 3)
+            src = later["tolerances"]["source"]
+            assert src["calibrated"] is True and src["model_fingerprint"] == MID_FP
+            assert "calibration_job" not in src
+            assert later["tolerances"]["sensors"]["source"].startswith("cached calibration")
+            assert not any("calibrat" in w for w in later["warnings"])
+            assert len(_rows(url)) == 1
+
+            # a unit's adopted model queues its calibration for the profiles the unit flew
+            from navhealth.fleet import service as fleet
+
+            tuned = default_model().with_taus({"accel_z": 400.0})
+            with sessions.begin() as s:
+                aircraft = fleet.get_aircraft(s, org_id=org_id, tail="CAL-0001")
+                version = fleet.add_model_version(
+                    s, aircraft=aircraft, model=tuned.to_dict(), source="tuned"
+                )
+                queued = calibrations.after_adoption(
+                    s, org_id=org_id, serial="IMU-CAL-0001", aircraft_id=aircraft.id,
+                    model=tuned, model_version_id=version.id, settings=settings,
+                )  # fmt: skip
+                adopted = [(j.id, j.model_fingerprint, j.profile_key, j.trigger) for j in queued]
+            tuned_fp = model_fingerprint(tuned)
+            assert [a[1:] for a in adopted] == [(tuned_fp, KEY, "adopted")]
+
+            # until it exists, the next flight is judged under the last calibrated version
+            waiting = _analyse(client, key, ctx, 704, "CAL-0001", 4)
+            src = waiting["tolerances"]["source"]
+            assert waiting["model_used"]["accel"]["z"]["tau_s"] == 400.0
+            assert src["calibrated"] is False
+            assert (src["model_fingerprint"], src["flight_model_fingerprint"]) == (MID_FP, tuned_fp)
+            assert "last calibrated model" in src["note"]
+            assert (
+                src["calibration_job"]["id"] == adopted[0][0]
+            )  # the adoption's job, not a new one
+            assert "earlier model" in waiting["tolerances"]["sensors"]["source"]
+            assert len(_rows(url)) == 2
+
+            assert run_calibration(adopted[0][0], ctx) == "succeeded"
+            after = _analyse(client, key, ctx, 705, "CAL-0001", 5)
+            src = after["tolerances"]["source"]
+            assert src["calibrated"] is True and src["model_fingerprint"] == tuned_fp
+    finally:
+        sessions.kw["bind"].dispose()
+        drop()
+
+
+def test_calibration_runs_on_the_local_pool(tmp_path):
+    url, drop = new_database("sqlite", tmp_path)
+    settings = service_settings(url, tmp_path / "data", **REDUCED)
+    _, key = make_org(url)
+    try:
+        with TestClient(create_app(settings)) as client:
+            ids = upload(client, key, _zip(711, "CAL-0002", 1)).json()
+            assert wait_job(client, key, ids["job"], timeout=240)["status"] == "succeeded"
+            (job,) = client.get("/api/v1/calibration-jobs", headers=auth(key)).json()
+            t0, seen = time.monotonic(), set()
+            while job["status"] not in ("succeeded", "failed"):
+                assert time.monotonic() - t0 < 240, job
+                seen.add(job["stage"])
+                time.sleep(0.2)
+                job = client.get(f"/api/v1/calibration-jobs/{job['id']}", headers=auth(key)).json()
+            assert job["status"] == "succeeded", job
+            assert job["progress"] == 1.0 and job["attempts"] == 1
+            assert Path(job["result"]["path"]).is_file()
+            assert CalibrationCache(settings.data_dir / "calibrations").get(MID_FP, PROFILE)
+    finally:
+        drop()
