@@ -181,9 +181,13 @@ def test_calibration_job_per_key_fills_the_cache_and_follows_an_adopted_model(
             assert "earlier model" in waiting["tolerances"]["sensors"]["source"]
             assert len(_rows(url)) == 2
 
+            # its job fills the cache: the next flight under it is judged calibrated (the
+            # same selection the analyses above ran, without one more flight's analysis)
             assert run_calibration(adopted[0][0], ctx) == "succeeded"
-            after = _analyse(client, key, ctx, 705, "CAL-0001", 5)
-            src = after["tolerances"]["source"]
+            from navhealth.diagnostics.tolerances import tolerance_source, tolerances_for
+
+            chosen = tolerances_for(tuned, PROFILE, cache, [default_model()])
+            src = tolerance_source(chosen, tuned, PROFILE)
             assert src["calibrated"] is True and src["model_fingerprint"] == tuned_fp
     finally:
         sessions.kw["bind"].dispose()

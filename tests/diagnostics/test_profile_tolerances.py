@@ -130,3 +130,53 @@ def test_damaged_cache_file_is_treated_as_absent(tmp_path):
     cache.path(model_fingerprint(MID), prof).write_text("{not json")
     assert cache.get(model_fingerprint(MID), prof) is None
     assert tolerances_for(MID, FlightProfile(100.0, 1.0), cache)["applies"] is False
+
+
+def test_tuned_model_is_judged_under_the_last_calibrated_version_until_it_has_its_own(tmp_path):
+    """A tuned model's flight at a profile only its prior has a calibration for takes the
+    prior's (``earlier``), says so in ``tolerance_source``, and takes its own once cached.
+    The cached blocks are the packaged mid-grade one re-labelled for 1 Hz GNSS: this tests the
+    choice among blocks, not the calibration."""
+    from navhealth.diagnostics.tolerances import tolerance_source
+
+    prof = FlightProfile(100.0, 1.0, "maneuvering")
+    tuned = MID.with_taus({"gyro_x": 1000.0})
+    fp_mid, fp_tuned = model_fingerprint(MID), model_fingerprint(tuned)
+    cache = CalibrationCache(tmp_path / "cal")
+
+    def block_for(fp: str, scale: float) -> dict:
+        b = json.loads(json.dumps(_packaged("mid-grade")))
+        b["calibrated_for"] = dict(prof.to_json(), model_fingerprint=fp)
+        for thr in b["sensors"].values():
+            thr["failed"] *= scale
+        return b
+
+    cache.put(fp_mid, prof, block_for(fp_mid, 2.0))
+    without = tolerances_for(tuned, prof, cache)  # no earlier model: nothing for 1 Hz
+    assert without["applies"] is False
+    assert tolerance_source(without, tuned, prof)["model_fingerprint"] == fp_mid
+    assert not without["source"].startswith("cached")  # the packaged 10 Hz one, warned
+
+    prior = tolerances_for(tuned, prof, cache, [MID])
+    src = tolerance_source(prior, tuned, prof)
+    assert prior["source"].startswith("cached calibration of an earlier model")
+    assert prior["sensors"]["gyro_x"]["failed"] == pytest.approx(
+        2.0 * _packaged("mid-grade")["sensors"]["gyro_x"]["failed"]
+    )
+    assert src == {
+        "model_fingerprint": fp_mid,
+        "profile": prof.key(),
+        "flight_model_fingerprint": fp_tuned,
+        "flight_profile": prof.key(),
+        "calibrated": False,
+        "note": src["note"],
+    }
+    assert "last calibrated model" in src["note"] and "sensor model differs" in prior["warnings"][0]
+
+    cache.put(fp_tuned, prof, block_for(fp_tuned, 3.0))
+    own = tolerances_for(tuned, prof, cache, [MID])
+    assert own["applies"] is True and own["warnings"] == []
+    assert tolerance_source(own, tuned, prof)["calibrated"] is True
+    assert own["sensors"]["gyro_x"]["failed"] == pytest.approx(
+        3.0 * _packaged("mid-grade")["sensors"]["gyro_x"]["failed"]
+    )
