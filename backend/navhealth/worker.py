@@ -23,11 +23,16 @@ from typing import Any, Protocol
 
 from sqlalchemy.orm import Session, sessionmaker
 
-from navhealth.calibrations import service as calibrations
 from navhealth.calibrations import tasks as calibration_tasks
 from navhealth.config import Settings
 from navhealth.fleet import identify_tasks
 from navhealth.flights import tasks
+from navhealth.worker_calibrations import (
+    CALIBRATE,
+    CalibrationPool,
+    add_calibration_task,
+    send_calibrations_from_worker,
+)
 
 log = logging.getLogger(__name__)
 
@@ -66,11 +71,7 @@ def _pool_ident_curve(job_id: str, spec: dict[str, Any]) -> str:
     return identify_tasks.run_curve(job_id, spec)
 
 
-def _pool_calibrate(job_id: str) -> str:
-    return calibration_tasks.run_calibration(job_id)
-
-
-class LocalRunner:
+class LocalRunner(CalibrationPool):
     """A process pool owned by the server (spawned processes, sized to the CPUs).
 
     A pool process that dies (killed, out of memory) breaks the pool: the pool is rebuilt and
@@ -145,37 +146,6 @@ class LocalRunner:
             self.submit(job_id)
         elif fut.result() == "succeeded":
             self._send_calibrations()
-
-    # calibration: one pool task per job, sent once the analysis that queued it is stored
-
-    def _send_calibrations(self) -> None:
-        try:
-            calibrations.send_new(self.sessions, self.submit_calibration)
-        except Exception:  # the sweeper sends it later
-            log.exception("sending the queued calibrations failed")
-
-    def submit_calibration(self, job_id: str) -> None:
-        with self._lock:
-            if self._closed or job_id in self._inflight:
-                return
-            fut, gen = self._submit_pool(_pool_calibrate, job_id)
-            self._inflight[job_id] = gen
-        fut.add_done_callback(lambda f: self._calibration_done(job_id, gen, f))
-
-    def _calibration_done(self, job_id: str, generation: int, fut: Future[str]) -> None:
-        self._release(job_id)
-        if fut.cancelled():
-            return
-        exc = fut.exception()
-        if isinstance(exc, BrokenProcessPool):
-            self._rebuild(generation)
-            if calibration_tasks.requeue_lost(self.sessions, job_id, "worker process died"):
-                self.submit_calibration(job_id)
-        elif exc is not None:
-            log.error("calibration %s raised in the pool: %r", job_id, exc)
-            calibration_tasks.fail_unexpected(self.sessions, job_id, f"{type(exc).__name__}: {exc}")
-        elif fut.result() == "retry":
-            self.submit_calibration(job_id)
 
     # identification: the step runs in the pool; its per-flight tasks are pool tasks each, and
     # the last of them to finish sends the step again. The job id stays in ``_inflight`` until
@@ -260,19 +230,6 @@ class LocalRunner:
 TASK_NAME = "navhealth.run_job"
 IDENT_STEP = "navhealth.identify_step"
 IDENT_CURVE = "navhealth.identify_curve"
-CALIBRATE = "navhealth.calibrate"
-
-
-def _send_calibrations_from_worker(app: Any, queue: str) -> None:
-    """In a Celery worker, after an analysis or identification: send the calibrations it
-    queued (the sweeper sends any this misses)."""
-    try:
-        calibrations.send_new(
-            tasks.context().sessions,
-            lambda job_id: app.send_task(CALIBRATE, args=[job_id], queue=queue),
-        )
-    except Exception:
-        log.exception("sending the queued calibrations failed")
 
 
 @lru_cache(maxsize=4)
@@ -302,15 +259,10 @@ def celery_app(broker_url: str, queue: str, max_attempts: int) -> Any:
         if outcome == "retry":
             raise self.retry(countdown=min(30, 2 ** (self.request.retries or 0)))
         if outcome == "succeeded":
-            _send_calibrations_from_worker(app, app.conf.task_default_queue)
+            send_calibrations_from_worker(app)
         return outcome
 
-    @app.task(name=CALIBRATE, bind=True, max_retries=max_attempts)
-    def calibrate_task(self: Any, job_id: str) -> str:
-        outcome = calibration_tasks.run_calibration(job_id)
-        if outcome == "retry":
-            raise self.retry(countdown=min(30, 2 ** (self.request.retries or 0)))
-        return outcome
+    add_calibration_task(app, max_attempts)
 
     @app.task(name=IDENT_CURVE, ignore_result=False, acks_late=True)
     def identify_curve_task(job_id: str, spec: dict[str, Any]) -> str:
@@ -327,7 +279,7 @@ def celery_app(broker_url: str, queue: str, max_attempts: int) -> Any:
                 identify_step_task.si(job_id),
             ).apply_async()
         elif outcome.kind == "succeeded":
-            _send_calibrations_from_worker(app, app.conf.task_default_queue)
+            send_calibrations_from_worker(app)
         return outcome.kind
 
     @worker_process_init.connect(weak=False)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -197,7 +198,7 @@ def test_calibration_job_per_key_fills_the_cache_and_follows_an_adopted_model(
 def test_calibration_runs_on_the_local_pool(tmp_path):
     url, drop = new_database("sqlite", tmp_path)
     settings = service_settings(url, tmp_path / "data", **REDUCED)
-    _, key = make_org(url)
+    _, key = make_org(url, users={"cal-eng": ("calibration-pw-1", "engineer")})
     try:
         with TestClient(create_app(settings)) as client:
             ids = upload(client, key, _zip(711, "CAL-0002", 1)).json()
@@ -213,5 +214,15 @@ def test_calibration_runs_on_the_local_pool(tmp_path):
             assert job["progress"] == 1.0 and job["attempts"] == 1
             assert Path(job["result"]["path"]).is_file()
             assert CalibrationCache(settings.data_dir / "calibrations").get(MID_FP, PROFILE)
+            # the jobs page shows it with its progress
+            login = client.get("/login").text
+            csrf = re.search(r'name="csrf_token" value="([^"]+)"', login).group(1)
+            form = {"username": "cal-eng", "password": "calibration-pw-1", "csrf_token": csrf}
+            assert client.post("/login", data=form, follow_redirects=False).status_code == 303
+            page = client.get("/jobs").text
+            client.cookies.clear()
+            table = page[page.index('id="calibration-jobs-table"') :]
+            assert job["id"] in table and MID_FP in table and "50 Hz IMU, 5 Hz GNSS" in table
+            assert "100 %" in table and "10 × 600 s" in table
     finally:
         drop()

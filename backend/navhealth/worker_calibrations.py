@@ -1,0 +1,96 @@
+"""The calibration jobs' part of the runners (:mod:`navhealth.worker`): one task per job, on
+the local pool or as the Celery task ``navhealth.calibrate``, sent as soon as the analysis or
+identification that queued it is stored (:func:`navhealth.calibrations.service.send_new`)."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from concurrent.futures import Future
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from sqlalchemy.orm import Session, sessionmaker
+
+from navhealth.calibrations import service as calibrations
+from navhealth.calibrations import tasks as calibration_tasks
+from navhealth.flights import tasks
+
+log = logging.getLogger(__name__)
+
+CALIBRATE = "navhealth.calibrate"
+
+
+def _pool_calibrate(job_id: str) -> str:
+    return calibration_tasks.run_calibration(job_id)
+
+
+class CalibrationPool:
+    """What :class:`navhealth.worker.LocalRunner` does with calibration jobs (a mixin: it
+    uses the runner's lock, in-flight map and pool)."""
+
+    sessions: sessionmaker[Session]
+    _lock: threading.RLock
+    _closed: bool
+    _inflight: dict[str, int]
+
+    def _submit_pool(self, fn: Any, *args: Any) -> tuple[Future[Any], int]: ...
+    def _rebuild(self, generation: int) -> None: ...
+    def _release(self, job_id: str) -> None: ...
+
+    def _send_calibrations(self) -> None:
+        """Send the calibrations an analysis or identification just queued."""
+        try:
+            calibrations.send_new(self.sessions, self.submit_calibration)
+        except Exception:  # the sweeper sends them later
+            log.exception("sending the queued calibrations failed")
+
+    def submit_calibration(self, job_id: str) -> None:
+        with self._lock:
+            if self._closed or job_id in self._inflight:
+                return
+            fut, gen = self._submit_pool(_pool_calibrate, job_id)
+            self._inflight[job_id] = gen
+        fut.add_done_callback(lambda f: self._calibration_done(job_id, gen, f))
+
+    def _calibration_done(self, job_id: str, generation: int, fut: Future[str]) -> None:
+        self._release(job_id)
+        if fut.cancelled():
+            return
+        exc = fut.exception()
+        if isinstance(exc, BrokenProcessPool):
+            self._rebuild(generation)
+            if calibration_tasks.requeue_lost(self.sessions, job_id, "worker process died"):
+                self.submit_calibration(job_id)
+        elif exc is not None:
+            log.error("calibration %s raised in the pool: %r", job_id, exc)
+            calibration_tasks.fail_unexpected(self.sessions, job_id, f"{type(exc).__name__}: {exc}")
+        elif fut.result() == "retry":
+            self.submit_calibration(job_id)
+
+
+def add_calibration_task(app: Any, max_attempts: int) -> Any:
+    """Register the Celery task ``navhealth.calibrate`` (a job id in, retried while the job
+    asks for it)."""
+
+    @app.task(name=CALIBRATE, bind=True, max_retries=max_attempts)
+    def calibrate_task(self: Any, job_id: str) -> str:
+        outcome = calibration_tasks.run_calibration(job_id)
+        if outcome == "retry":
+            raise self.retry(countdown=min(30, 2 ** (self.request.retries or 0)))
+        return outcome
+
+    return calibrate_task
+
+
+def send_calibrations_from_worker(app: Any) -> None:
+    """In a Celery worker, after an analysis or identification: send the calibrations it
+    queued (the sweeper sends any this misses)."""
+    queue = app.conf.task_default_queue
+    try:
+        calibrations.send_new(
+            tasks.context().sessions,
+            lambda job_id: app.send_task(CALIBRATE, args=[job_id], queue=queue),
+        )
+    except Exception:
+        log.exception("sending the queued calibrations failed")
