@@ -8,7 +8,7 @@ import logging
 import threading
 from concurrent.futures import Future
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -34,9 +34,11 @@ class CalibrationPool:
     _closed: bool
     _inflight: dict[str, int]
 
-    def _submit_pool(self, fn: Any, *args: Any) -> tuple[Future[Any], int]: ...
-    def _rebuild(self, generation: int) -> None: ...
-    def _release(self, job_id: str) -> None: ...
+    if TYPE_CHECKING:  # the runner's own methods
+
+        def _submit_pool(self, fn: Any, *args: Any) -> tuple[Future[Any], int]: ...
+        def _rebuild(self, generation: int) -> None: ...
+        def _release(self, job_id: str) -> None: ...
 
     def _send_calibrations(self) -> None:
         """Send the calibrations an analysis or identification just queued."""

@@ -200,7 +200,7 @@ def unit_profiles(session: Session, *, org_id: str, serial: str) -> list[FlightP
     """The measured profiles of a unit's analysed flights (from their reports), oldest first."""
     from navhealth.flights.models import Flight, FlightReport
 
-    rows = session.scalars(
+    rows: list[Any] = session.scalars(
         select(FlightReport.report["flight_profile"])
         .join(Flight, FlightReport.flight_id == Flight.id)
         .where(
