@@ -226,3 +226,67 @@ def test_calibration_runs_on_the_local_pool(tmp_path):
             assert "100 %" in table and "10 × 600 s" in table
     finally:
         drop()
+
+
+def test_failed_calibration_stays_failed_until_retried_and_the_sweeper_sends_queued_ones(
+    tmp_path, monkeypatch
+):
+    """A deterministic failure fails the job once (not re-queued by every flight that needs
+    it; the report says it failed); an admin's retry queues it again; the sweeper sends a
+    queued job nobody sent, and a running one whose heartbeat stopped."""
+    from navhealth.calibrations import tasks as calibration_tasks
+    from navhealth.db import utcnow
+
+    url, drop = new_database("sqlite", tmp_path)
+    settings = service_settings(url, tmp_path / "data", **REDUCED)
+    org_id, _ = make_org(url)
+    sessions = make_sessionmaker(make_engine(url))
+    ctx = WorkerContext(settings, sessions, RawStore(settings.data_dir), os.getpid())
+    report = {
+        "flight_profile": PROFILE.to_json(),
+        "tolerances": {"source": {"calibrated": False}},
+        "warnings": [],
+    }
+    try:
+        with sessions.begin() as s:
+            job_id = calibrations.after_analysis(
+                s, org_id=org_id, flight_id="fl_x", aircraft_id=None, model=default_model(),
+                report=report, settings=settings,
+            ).id  # fmt: skip
+        assert report["tolerances"]["source"]["calibration_job"] == {
+            "id": job_id,
+            "status": "queued",
+        }
+
+        def broken(*args, **kwargs):
+            raise ValueError("no usable flight maxima")
+
+        monkeypatch.setattr("navhealth.diagnostics.on_demand.calibrate", broken)
+        assert calibration_tasks.run_calibration(job_id, ctx) == "failed"
+        again = dict(report, warnings=[], tolerances={"source": {"calibrated": False}})
+        with sessions.begin() as s:
+            job = calibrations.after_analysis(
+                s, org_id=org_id, flight_id="fl_y", aircraft_id=None, model=default_model(),
+                report=again, settings=settings,
+            )  # fmt: skip
+            assert (job.id, job.status, job.attempts) == (job_id, "failed", 1)
+            assert "no usable flight maxima" in job.error
+        assert "failed" in again["warnings"][0] and "retry" in again["warnings"][0]
+
+        sent: list[str] = []
+        with sessions.begin() as s:
+            calibrations.retry(s, org_id=org_id, job_id=job_id, settings=settings)
+        assert calibration_tasks.sweep(sessions, settings, sent.append) == [job_id] == sent
+        assert calibration_tasks.sweep(sessions, settings, sent.append) == []  # just sent
+        # a worker that claimed it and died: re-sent once its heartbeat is stale
+        assert calibration_tasks.claim(ctx, job_id) is not None
+        with sessions.begin() as s:
+            s.get_one(CalibrationJob, job_id).heartbeat_at = utcnow().replace(year=2000)
+        assert calibration_tasks.sweep(sessions, settings, sent.append) == [job_id]
+        with sessions() as s:
+            job = s.get_one(CalibrationJob, job_id)
+            assert (job.status, job.attempts) == ("queued", 1)
+            assert "worker lost" in job.error
+    finally:
+        sessions.kw["bind"].dispose()
+        drop()

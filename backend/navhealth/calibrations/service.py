@@ -60,8 +60,8 @@ def request_calibration(
     """The calibration job of ``model`` for a flight of ``profile``: queued now, or the one
     that exists for the key. None when the calibration is cached already or the simulator
     cannot fly the profile. A job whose block has gone from the cache is queued again; a
-    failed one is left failed (an engineer retries it: a deterministic failure would only fail
-    again on every flight)."""
+    failed one is left failed (an admin retries it from the jobs page: a deterministic failure
+    would only fail again on every flight)."""
     if not can_calibrate(profile):
         return None
     cal = profile.calibration_profile()
@@ -152,10 +152,11 @@ def after_analysis(
     if job is None:
         return None
     source["calibration_job"] = {"id": job.id, "status": job.status}
+    what = f"the calibration of model {job.model_fingerprint} for {job.profile_key} (job {job.id})"
     report.setdefault("warnings", []).append(
-        f"a calibration of model {job.model_fingerprint} for {profile.calibration_profile().key()}"
-        f" is {job.status} (job {job.id}); flights analysed after it has succeeded are judged"
-        " under it"
+        f"{what} failed: {job.error}; an admin can retry it on the jobs page"
+        if job.status == "failed"
+        else f"{what} is {job.status}; flights analysed after it has succeeded are judged under it"
     )
     return job
 
@@ -267,6 +268,29 @@ def send_new(sessions: sessionmaker[Session], dispatch: Callable[[str], None]) -
     for job_id in ids:
         dispatch(job_id)
     return ids
+
+
+def retry(
+    session: Session,
+    *,
+    org_id: str,
+    job_id: str,
+    settings: Settings,
+    dispatch: Callable[[str], None] | None = None,
+) -> CalibrationJob:
+    """Queue a failed calibration job again, at the current settings' size (admins)."""
+    from navhealth.db import after_commit
+    from navhealth.errors import InvalidInput
+
+    job = get_job(session, org_id=org_id, job_id=job_id)
+    if job.status != "failed":
+        raise InvalidInput(f"job {job_id} is {job.status}; only failed jobs are retried")
+    _requeue(job, settings)
+    if dispatch is not None:
+        job.dispatched_at = utcnow()
+        after_commit(session, dispatch, job.id)
+    session.flush()
+    return job
 
 
 def get_job(session: Session, *, org_id: str, job_id: str) -> CalibrationJob:

@@ -164,13 +164,24 @@ async def job_retry(job_id: str, request: Request, session: deps.DbSession) -> R
     form = await request.form()
     try:
         check_form(request, page, form, "admin")
-        retry_job(
-            session,
-            org_id=page.user.org_id,
-            job_id=job_id,
-            max_attempts=request.app.state.settings.max_attempts,
-            dispatch=request.app.state.dispatch,
-        )
+        if job_id.startswith("calj_"):  # a calibration job (navhealth.calibrations)
+            from navhealth.calibrations import service as calibrations
+
+            calibrations.retry(
+                session,
+                org_id=page.user.org_id,
+                job_id=job_id,
+                settings=request.app.state.settings,
+                dispatch=getattr(request.app.state.runner, "submit_calibration", None),
+            )
+        else:
+            retry_job(
+                session,
+                org_id=page.user.org_id,
+                job_id=job_id,
+                max_attempts=request.app.state.settings.max_attempts,
+                dispatch=request.app.state.dispatch,
+            )
     except NavHealthError as exc:
         session.rollback()
         return error_page(request, page, exc.status, exc.detail)
