@@ -181,10 +181,14 @@ def _finish(
         if version is not None:  # its tolerances, for the profiles the unit flies (issue 15.3)
             from navhealth.calibrations import service as calibrations
 
-            calibrations.after_adoption(
-                s, org_id=job.org_id, serial=job.unit_serial, aircraft_id=job.aircraft_id,
-                model=result.model, model_version_id=version.id, settings=ctx.settings,
-            )  # fmt: skip
+            try:  # never at the cost of the adoption: the next flights queue them too
+                with s.begin_nested():
+                    calibrations.after_adoption(
+                        s, org_id=job.org_id, serial=job.unit_serial, aircraft_id=job.aircraft_id,
+                        model=result.model, model_version_id=version.id, settings=ctx.settings,
+                    )  # fmt: skip
+            except Exception:
+                log.exception("queueing the calibrations of job %s's model failed", job.id)
         job.model_version_id = version.id if version else None
         job.result = {
             "adopted": sorted(changed),
