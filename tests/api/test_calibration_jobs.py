@@ -290,3 +290,56 @@ def test_failed_calibration_stays_failed_until_retried_and_the_sweeper_sends_que
     finally:
         sessions.kw["bind"].dispose()
         drop()
+
+
+def test_an_identification_that_adopts_a_model_queues_its_calibration(tmp_path, warm_numba):
+    """The likelihood identification's adoption (run in this process, step by step as the
+    runners do) queues the calibration of the adopted model for the unit's flight profile."""
+    from navhealth.fleet.identify_tasks import run_curve, run_step
+    from navhealth.sensor_model import parse_model
+
+    from .helpers import ID_SERIAL, identification_flights
+
+    url, drop = new_database("sqlite", tmp_path)
+    settings = service_settings(url, tmp_path / "data", sweep_interval_s=0.0, **REDUCED)
+    _, key = make_org(url)
+    sessions = make_sessionmaker(make_engine(url))
+    ctx = WorkerContext(settings, sessions, RawStore(settings.data_dir), os.getpid())
+    try:
+        with TestClient(create_app(settings, runner=_Recorder())) as client:
+            for path in identification_flights(tmp_path):
+                assert run_job(upload(client, key, path.read_bytes()).json()["job"], ctx) == (
+                    "succeeded"
+                )
+            (flight_job,) = _rows(url)  # the flights' own: their manifest model, uncalibrated
+            assert (flight_job.trigger, flight_job.profile_key) == ("flight", KEY)
+            r = client.post(f"/api/v1/units/{ID_SERIAL}/identify", headers=auth(key))
+            job_id = r.json()["id"]
+            for _ in range(20):
+                outcome = run_step(job_id, ctx)
+                if outcome.kind != "fanout":
+                    break
+                for spec in outcome.specs:
+                    run_curve(job_id, spec, ctx)
+            assert outcome.kind == "succeeded"
+            body = client.get(f"/api/v1/identification-jobs/{job_id}", headers=auth(key)).json()
+            assert "accel_z" in body["result"]["adopted"], body
+            with sessions() as s:
+                from navhealth.fleet.models import SensorModelVersion
+
+                (version,) = s.scalars(select(SensorModelVersion))
+                tuned_fp = model_fingerprint(parse_model(version.model))
+                vid = version.id
+            rows = _rows(url)
+            assert len(rows) == 2
+            adopted = rows[1]
+            assert (adopted.trigger, adopted.model_fingerprint, adopted.profile_key) == (
+                "adopted",
+                tuned_fp,
+                KEY,
+            )
+            assert adopted.model_version_id == vid and adopted.status == "queued"
+            assert adopted.model["accel"]["z"]["tau_s"] == body["result"]["taus_s"]["accel_z"]
+    finally:
+        sessions.kw["bind"].dispose()
+        drop()
