@@ -88,6 +88,26 @@ def test_tolerance_warnings_in_russian():
         words = [x for x in tokens if re.fullmatch(r"[A-Za-z]{2,}", x)]
         assert not words, (w, ru)
     assert "ГНСС 1 Гц, а допуски откалиброваны при 10 Гц" in warning_text(warnings[0], "ru")
+    # the service's note on the calibration job it queued, and the earlier model's source
+    job = (
+        "the calibration of model 0123abcd4567ef89 for imu50-gnss5-maneuvering (job calj_1a2b) is"
+        " queued; flights analysed after it has succeeded are judged under it"
+    )
+    ru = warning_text(job, "ru")
+    assert ru.startswith("калибровка модели 0123abcd4567ef89 для профиля imu50-gnss5-maneuvering")
+    assert "в очереди" in ru
+    assert not [x for x in re.findall(r"[\w\-]+", ru) if re.fullmatch(r"[A-Za-z]{2,}", x)], ru
+    failed = job.replace(" is queued; flights analysed after it has succeeded are judged under it",
+                         " failed: boom; an admin can retry it on the jobs page")  # fmt: skip
+    assert warning_text(failed, "ru").endswith(
+        "boom; администратор может повторить её на странице задач"
+    )
+    earlier = (
+        "tolerances (cached calibration of an earlier model /d/x.json) not calibrated for this"
+        " flight: the sensor model differs from the one the tolerances were calibrated for"
+        " (aa vs bb: a tuned or edited model needs its own calibration)"
+    )
+    assert warning_text(earlier, "ru").startswith("допуски (калибровка более ранней модели из кэша")
     odd = "tolerances (model) not calibrated for this flight: the moon was full"
     assert warning_text(odd, "ru").endswith("the moon was full")  # unknown form kept as written
 

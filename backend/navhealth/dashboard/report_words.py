@@ -119,6 +119,10 @@ _WARNING = re.compile(
 )
 _SOURCES: list[tuple[re.Pattern[str], str]] = [
     (re.compile(r"^model$"), "модели"),
+    (
+        re.compile(r"^cached calibration of an earlier model (.+)$"),
+        r"калибровка более ранней модели из кэша \1",
+    ),
     (re.compile(r"^cached calibration (.+)$"), r"калибровка из кэша \1"),
     (re.compile(r"^packaged calibration for preset (.+)$"), r"поставляемая калибровка пресета \1"),
     (re.compile(r"^packaged mid-grade calibration$"), "поставляемая калибровка mid-grade"),
@@ -156,10 +160,32 @@ def _kind_ru(kind: str) -> str:
     return _KINDS_RU.get(kind, kind)
 
 
+#: the service's note on the calibration job a flight queued (calibrations.service)
+_CALIBRATION_JOB = re.compile(
+    r"^the calibration of model (?P<fp>\S+) for (?P<key>\S+) \(job (?P<job>\S+)\) "
+    r"(?:is (?P<status>queued|running|succeeded); flights analysed after it has succeeded are "
+    r"judged under it|failed: (?P<error>.*); an admin can retry it on the jobs page)$"
+)
+_JOB_STATUS_RU = {"queued": "в очереди", "running": "выполняется", "succeeded": "выполнена"}
+
+
+def _calibration_job_ru(m: re.Match[str]) -> str:
+    what = f"калибровка модели {m['fp']} для профиля {m['key']} (задача {m['job']})"
+    if m["status"]:
+        return (
+            f"{what}: {_JOB_STATUS_RU[m['status']]}; полёты, проанализированные после её "
+            "завершения, оцениваются по ней"
+        )
+    return f"{what} не удалась: {m['error']}; администратор может повторить её на странице задач"
+
+
 def warning_text(text: str, lang: str) -> str:
     """One of the report's ``warnings`` in ``lang`` (unknown forms shown as written)."""
     if lang != "ru":
         return text
+    job = _CALIBRATION_JOB.match(text)
+    if job is not None:
+        return _calibration_job_ru(job)
     m = _WARNING.match(text)
     if m is None:
         return text
