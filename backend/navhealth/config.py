@@ -56,6 +56,9 @@ class Settings(BaseSettings):
     calibration_flights: int = Field(default=50, ge=10)
     calibration_flight_s: float = Field(default=3600.0, ge=600.0, le=36000.0)
     calibration_seed0: int = Field(default=900_000, ge=0)
+    #: once a calibration job has succeeded, re-analyse the flights judged while it was missing
+    #: (their reports name the job), so that none keeps a verdict made under borrowed tolerances
+    calibration_reanalyse: bool = True
     #: signing key for session cookies and CSRF tokens (set it in production)
     secret_key: str = "dev-insecure-change-me"
     session_cookie: str = "navhealth_session"

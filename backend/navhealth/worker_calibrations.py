@@ -14,6 +14,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from navhealth.calibrations import service as calibrations
 from navhealth.calibrations import tasks as calibration_tasks
+from navhealth.config import Settings
 from navhealth.flights import tasks
 
 log = logging.getLogger(__name__)
@@ -30,6 +31,7 @@ class CalibrationPool:
     uses the runner's lock, in-flight map and pool)."""
 
     sessions: sessionmaker[Session]
+    settings: Settings
     _lock: threading.RLock
     _closed: bool
     _inflight: dict[str, int]
@@ -37,6 +39,8 @@ class CalibrationPool:
     if TYPE_CHECKING:  # the runner's own methods
 
         def _submit_pool(self, fn: Any, *args: Any) -> tuple[Future[Any], int]: ...
+        def submit(self, job_id: str) -> None: ...
+        def pending(self, job_id: str) -> bool: ...
         def _rebuild(self, generation: int) -> None: ...
         def _release(self, job_id: str) -> None: ...
 
@@ -69,6 +73,11 @@ class CalibrationPool:
             calibration_tasks.fail_unexpected(self.sessions, job_id, f"{type(exc).__name__}: {exc}")
         elif fut.result() == "retry":
             self.submit_calibration(job_id)
+        elif fut.result() == "succeeded":  # send the re-analyses it queued (as the sweeper)
+            try:
+                tasks.sweep(self.sessions, self.settings, self.submit, skip=self.pending)
+            except Exception:
+                log.exception("sending the re-analyses after calibration %s failed", job_id)
 
 
 def add_calibration_task(app: Any, max_attempts: int) -> Any:

@@ -90,8 +90,21 @@ def _rows(url: str) -> list[CalibrationJob]:
         engine.dispose()
 
 
-def _analyse(client, key, ctx, seed, tail, day):
+def _queued_analyses(url: str) -> set[str]:
+    from navhealth.flights.models import Job
+
+    engine = make_engine(url)
+    try:
+        with make_sessionmaker(engine)() as s:
+            return set(s.scalars(select(Job.flight_id).where(Job.status == "queued")))
+    finally:
+        engine.dispose()
+
+
+def _analyse(client, key, ctx, seed, tail, day, uploaded=None):
     ids = upload(client, key, _zip(seed, tail, day)).json()
+    if uploaded is not None:
+        uploaded.append(ids)
     assert run_job(ids["job"], ctx) == "succeeded"
     r = client.get(f"/api/v1/flights/{ids['flight']}/report", headers=auth(key))
     assert r.status_code == 200, r.text
@@ -110,7 +123,8 @@ def test_calibration_job_per_key_fills_the_cache_and_follows_an_adopted_model(
     try:
         with TestClient(create_app(settings, runner=_Recorder())) as client:
             # two flights of the same profile, no calibration: one job for the key
-            first = [_analyse(client, key, ctx, 700 + d, "CAL-0001", d) for d in (1, 2)]
+            uploaded: list[dict] = []
+            first = [_analyse(client, key, ctx, 700 + d, "CAL-0001", d, uploaded) for d in (1, 2)]
             (job,) = _rows(url)
             assert (job.model_fingerprint, job.profile_key, job.trigger) == (MID_FP, KEY, "flight")
             assert (job.status, job.flights, job.flight_s) == ("queued", 10, 600.0)
@@ -130,6 +144,10 @@ def test_calibration_job_per_key_fills_the_cache_and_follows_an_adopted_model(
             assert block is not None and block["calibrated_for"]["gnss_hz"] == 5.0
             assert block["calibration"]["flights"] == 10
             assert run_calibration(job.id, ctx) == "skipped"  # over: not run twice
+            # the two flights judged while it was missing are queued for a new analysis
+            flight_ids = {rep_ids["flight"] for rep_ids in uploaded}
+            assert set(body["result"]["reanalysed"]) == flight_ids
+            assert _queued_analyses(url) == flight_ids
 
             # the CLI makes the same block from the same size and seeds (wall time aside)
             from navhealth.cli import main as cli_main
@@ -214,6 +232,16 @@ def test_calibration_runs_on_the_local_pool(tmp_path):
             assert job["progress"] == 1.0 and job["attempts"] == 1
             assert Path(job["result"]["path"]).is_file()
             assert CalibrationCache(settings.data_dir / "calibrations").get(MID_FP, PROFILE)
+            # the flight that waited for it is analysed again under it, on the pool
+            assert job["result"]["reanalysed"] == [ids["flight"]]
+            t0 = time.monotonic()
+            while True:
+                rep = client.get(f"/api/v1/flights/{ids['flight']}/report", headers=auth(key))
+                if rep.status_code == 200 and rep.json()["tolerances"]["source"]["calibrated"]:
+                    break
+                assert time.monotonic() - t0 < 240, rep.text[:500]
+                time.sleep(0.3)
+            assert rep.json()["tolerances"]["sensors"]["source"].startswith("cached calibration")
             # the jobs page shows it with its progress
             login = client.get("/login").text
             csrf = re.search(r'name="csrf_token" value="([^"]+)"', login).group(1)
@@ -287,6 +315,24 @@ def test_failed_calibration_stays_failed_until_retried_and_the_sweeper_sends_que
             job = s.get_one(CalibrationJob, job_id)
             assert (job.status, job.attempts) == ("queued", 1)
             assert "worker lost" in job.error
+        # succeeded, but the block is not in this worker's cache: not re-run by itself (a
+        # worker without the shared data directory would loop); said, and retryable
+        with sessions.begin() as s:
+            s.get_one(CalibrationJob, job_id).status = "succeeded"
+        third = dict(report, warnings=[], tolerances={"source": {"calibrated": False}})
+        with sessions.begin() as s:
+            job = calibrations.after_analysis(
+                s, org_id=org_id, flight_id="fl_z", aircraft_id=None, model=default_model(),
+                report=third, settings=settings,
+            )  # fmt: skip
+            assert job.status == "succeeded"
+            (row,) = calibrations.job_rows(s, org_id=org_id, settings=settings)
+            assert row["retryable"] is True
+        assert "NAVHEALTH_DATA_DIR" in third["warnings"][0]
+        with sessions.begin() as s:
+            assert calibrations.retry(
+                s, org_id=org_id, job_id=job_id, settings=settings
+            ).status == ("queued")
     finally:
         sessions.kw["bind"].dispose()
         drop()

@@ -102,6 +102,12 @@ def test_tolerance_warnings_in_russian():
     assert warning_text(failed, "ru").endswith(
         "boom; администратор может повторить её на странице задач"
     )
+    gone = job.replace(
+        " is queued; flights analysed after it has succeeded are judged under it",
+        " succeeded but its block is not in this worker's calibration cache (every worker must"
+        " share NAVHEALTH_DATA_DIR); an admin can retry it on the jobs page",
+    )
+    assert "её блока нет в кэше" in warning_text(gone, "ru")
     earlier = (
         "tolerances (cached calibration of an earlier model /d/x.json) not calibrated for this"
         " flight: the sensor model differs from the one the tolerances were calibrated for"

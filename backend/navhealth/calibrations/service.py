@@ -59,9 +59,9 @@ def request_calibration(
 ) -> CalibrationJob | None:
     """The calibration job of ``model`` for a flight of ``profile``: queued now, or the one
     that exists for the key. None when the calibration is cached already or the simulator
-    cannot fly the profile. A job whose block has gone from the cache is queued again; a
-    failed one is left failed (an admin retries it from the jobs page: a deterministic failure
-    would only fail again on every flight)."""
+    cannot fly the profile. A failed job, or a succeeded one whose block this worker does not
+    find, is returned as it is (an admin retries it from the jobs page: a deterministic
+    failure would only fail again on every flight)."""
     if not can_calibrate(profile):
         return None
     cal = profile.calibration_profile()
@@ -71,8 +71,9 @@ def request_calibration(
     key = cal.key()
     job = _job_for(session, org_id=org_id, fingerprint=fp, key=key)
     if job is not None:
-        if job.status == "succeeded":  # its block was removed: calibrate again
-            _requeue(job, settings)
+        # succeeded but its block is not here: never calibrated again by itself (a worker
+        # without the shared data directory would calibrate and re-analyse for ever); the
+        # report says so and an admin retries it
         return job
     size = size_of(settings)
     job = CalibrationJob(
@@ -153,11 +154,18 @@ def after_analysis(
         return None
     source["calibration_job"] = {"id": job.id, "status": job.status}
     what = f"the calibration of model {job.model_fingerprint} for {job.profile_key} (job {job.id})"
-    report.setdefault("warnings", []).append(
-        f"{what} failed: {job.error}; an admin can retry it on the jobs page"
-        if job.status == "failed"
-        else f"{what} is {job.status}; flights analysed after it has succeeded are judged under it"
-    )
+    if job.status == "failed":
+        text = f"{what} failed: {job.error}; an admin can retry it on the jobs page"
+    elif job.status == "succeeded":
+        text = (
+            f"{what} succeeded but its block is not in this worker's calibration cache (every"
+            " worker must share NAVHEALTH_DATA_DIR); an admin can retry it on the jobs page"
+        )
+    else:
+        text = (
+            f"{what} is {job.status}; flights analysed after it has succeeded are judged under it"
+        )
+    report.setdefault("warnings", []).append(text)
     return job
 
 
@@ -251,6 +259,40 @@ def earlier_models(
     return out
 
 
+def reanalyse_waiting(session: Session, *, job: CalibrationJob, max_attempts: int) -> list[str]:
+    """Queue a new analysis of every flight whose latest report waited for ``job`` (its
+    ``tolerances.source.calibration_job.id``) and that has no analysis queued or running.
+
+    The jobs are left for the runner's sweep to send (``dispatched_at`` unset). Returns the
+    flight ids.
+    """
+    from navhealth.flights.models import Flight, FlightReport, Job
+
+    waited = FlightReport.report[("tolerances", "source", "calibration_job", "id")].as_string()
+    flights = session.scalars(
+        select(Flight)
+        .join(FlightReport, FlightReport.flight_id == Flight.id)
+        .where(Flight.org_id == job.org_id, waited == job.id)
+        .order_by(Flight.start_utc, Flight.id)
+    ).all()
+    out = []
+    for flight in flights:
+        busy = session.scalar(
+            select(Job.id).where(Job.flight_id == flight.id, Job.status.in_(ACTIVE))
+        )
+        if busy is not None:
+            continue
+        session.add(
+            Job(
+                org_id=flight.org_id, flight_id=flight.id, max_attempts=max_attempts, stage="queued"
+            )
+        )
+        flight.status = "queued"
+        out.append(flight.id)
+    session.flush()
+    return out
+
+
 def send_new(sessions: sessionmaker[Session], dispatch: Callable[[str], None]) -> list[str]:
     """Send every queued calibration job that was never sent (right after the analysis or
     identification that queued it; the sweeper catches what this misses)."""
@@ -278,13 +320,20 @@ def retry(
     settings: Settings,
     dispatch: Callable[[str], None] | None = None,
 ) -> CalibrationJob:
-    """Queue a failed calibration job again, at the current settings' size (admins)."""
+    """Queue a failed calibration job again (or a succeeded one whose block has gone from the
+    cache), at the current settings' size (admins)."""
     from navhealth.db import after_commit
     from navhealth.errors import InvalidInput
 
     job = get_job(session, org_id=org_id, job_id=job_id)
-    if job.status != "failed":
-        raise InvalidInput(f"job {job_id} is {job.status}; only failed jobs are retried")
+    gone = job.status == "succeeded" and (
+        cache_of(settings).get(job.model_fingerprint, FlightProfile.from_json(job.profile)) is None
+    )
+    if job.status != "failed" and not gone:
+        raise InvalidInput(
+            f"job {job_id} is {job.status}; only failed jobs (or succeeded ones whose block is"
+            " gone) are retried"
+        )
     _requeue(job, settings)
     if dispatch is not None:
         job.dispatched_at = utcnow()
@@ -302,9 +351,23 @@ def get_job(session: Session, *, org_id: str, job_id: str) -> CalibrationJob:
     return job
 
 
-def job_rows(session: Session, *, org_id: str, limit: int = 100) -> list[dict[str, Any]]:
+def job_rows(
+    session: Session, *, org_id: str, settings: Settings | None = None, limit: int = 100
+) -> list[dict[str, Any]]:
     """The organisation's calibration jobs as rows of the jobs page, newest first."""
     from navhealth.flights.service import iso
+
+    cache = cache_of(settings) if settings is not None else None
+
+    def retryable(j: CalibrationJob) -> bool:
+        if j.status == "failed":
+            return True
+        profile = FlightProfile.from_json(j.profile)
+        return (
+            j.status == "succeeded"
+            and cache is not None
+            and (cache.get(j.model_fingerprint, profile) is None)
+        )
 
     jobs = session.scalars(
         select(CalibrationJob)
@@ -325,6 +388,7 @@ def job_rows(session: Session, *, org_id: str, limit: int = 100) -> list[dict[st
             "attempts": j.attempts,
             "max_attempts": j.max_attempts,
             "error": j.error,
+            "retryable": retryable(j),
             "created_at": iso(j.created_at),
         }
         for j in jobs

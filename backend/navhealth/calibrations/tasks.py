@@ -174,7 +174,21 @@ def run_calibration(job_id: str, ctx: WorkerContext | None = None) -> str:
         beat.stopped.set()
     result = {"path": str(path), "outcome": note, "seconds": round(time.perf_counter() - t0, 2)}
     ok = _end(ctx, job_id, token, status="succeeded", stage="done", progress=1.0, result=result)
+    if ok and ctx.settings.calibration_reanalyse:
+        _reanalyse(ctx, job_id)
     return "succeeded" if ok else "skipped"
+
+
+def _reanalyse(ctx: WorkerContext, job_id: str) -> None:
+    """The flights judged while this calibration was missing are analysed again under it."""
+    try:
+        with ctx.sessions.begin() as s:
+            job = s.get_one(CalibrationJob, job_id)
+            flights = service.reanalyse_waiting(s, job=job, max_attempts=ctx.settings.max_attempts)
+            if job.result is not None:
+                job.result = dict(job.result, reanalysed=flights)
+    except Exception:  # the calibration stands; an engineer can reprocess the aircraft
+        log.exception("queueing the re-analyses after calibration %s failed", job_id)
 
 
 # --- recovery ----------------------------------------------------------------------------------

@@ -142,7 +142,9 @@ def jobs_page(request: Request, session: deps.DbSession, status: str | None = No
 
     rows = jobs_rows(session, org_id=page.user.org_id)
     ident_rows = identify.job_rows(session, org_id=page.user.org_id)  # per unit serial
-    cal_rows = calibrations.job_rows(session, org_id=page.user.org_id)  # per model and profile
+    cal_rows = calibrations.job_rows(  # per model and profile
+        session, org_id=page.user.org_id, settings=request.app.state.settings
+    )
     counts: dict[str, int] = {}
     for r in rows + ident_rows + cal_rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1

@@ -164,13 +164,21 @@ def _kind_ru(kind: str) -> str:
 _CALIBRATION_JOB = re.compile(
     r"^the calibration of model (?P<fp>\S+) for (?P<key>\S+) \(job (?P<job>\S+)\) "
     r"(?:is (?P<status>queued|running|succeeded); flights analysed after it has succeeded are "
-    r"judged under it|failed: (?P<error>.*); an admin can retry it on the jobs page)$"
+    r"judged under it|failed: (?P<error>.*); an admin can retry it on the jobs page|"
+    r"(?P<gone>succeeded) but its block is not in this worker's calibration cache \(every "
+    r"worker must share NAVHEALTH_DATA_DIR\); an admin can retry it on the jobs page)$"
 )
 _JOB_STATUS_RU = {"queued": "в очереди", "running": "выполняется", "succeeded": "выполнена"}
 
 
 def _calibration_job_ru(m: re.Match[str]) -> str:
     what = f"калибровка модели {m['fp']} для профиля {m['key']} (задача {m['job']})"
+    if m["gone"]:
+        return (
+            f"{what} выполнена, но её блока нет в кэше калибровок этого обработчика (все "
+            "обработчики должны видеть общий NAVHEALTH_DATA_DIR); администратор может повторить её"
+            " на странице задач"
+        )
     if m["status"]:
         return (
             f"{what}: {_JOB_STATUS_RU[m['status']]}; полёты, проанализированные после её "
