@@ -1,5 +1,6 @@
 """Calibration jobs on Celery/Redis: a flight analysed without a calibration for its profile
-queues one; the worker that analysed it sends it, and a worker runs it (a reduced size)."""
+queues one; the worker that analysed it sends it, a worker runs it (a reduced size), and the
+flight is analysed again under it."""
 
 from __future__ import annotations
 
@@ -34,6 +35,15 @@ def test_celery_worker_runs_the_calibration_the_analysis_queued(celery_env):
             job = client.get(f"/api/v1/calibration-jobs/{job['id']}", headers=auth(key)).json()
         assert job["status"] == "succeeded", (job, log_path.read_text()[-3000:])
         assert job["progress"] == 1.0 and job["flights"] == 10
+        # the flight that waited is re-analysed under it (the API's sweeper sends that job)
+        assert job["result"]["reanalysed"] == [ids["flight"]]
+        t0 = time.monotonic()
+        while True:
+            rep = client.get(f"/api/v1/flights/{ids['flight']}/report", headers=auth(key))
+            if rep.status_code == 200 and rep.json()["tolerances"]["source"]["calibrated"]:
+                break
+            assert time.monotonic() - t0 < 240, (rep.text[:300], log_path.read_text()[-3000:])
+            time.sleep(0.3)
     assert CalibrationCache(settings.data_dir / "calibrations").get(MID_FP, PROFILE)
     text = log_path.read_text()
     assert any("navhealth.calibrate[" in ln and "succeeded" in ln for ln in text.splitlines())
