@@ -86,10 +86,14 @@ def tolerances_for(
         candidates.append((own, "model"))
     if calibrations is not None and profile is not None:
         cal = profile.calibration_profile()
+        seen: set[str] = set()
         for m in (model, *earlier):
             m_fp = model_fingerprint(m)
+            if m_fp in seen:  # an earlier version with the same numbers: the same file
+                continue
+            seen.add(m_fp)
             cached = calibrations.get(m_fp, cal)
-            if cached is not None and all(c is not cached for c, _ in candidates):
+            if cached is not None:
                 which = (
                     "cached calibration" if m is model else "cached calibration of an earlier model"
                 )
