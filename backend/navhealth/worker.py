@@ -1,8 +1,10 @@
 """Job runners: the in-server process pool (``NAVHEALTH_QUEUE=local``) and Celery on Redis.
 
-Both run :func:`navhealth.flights.tasks.run_job` with a job id and nothing else, and the
+Both run :func:`navhealth.flights.tasks.run_job` with a job id and nothing else, the
 identification jobs of :mod:`navhealth.fleet.identify_tasks`: a step, the per-flight tasks it
-asks for (one pool task each, or a Celery chord whose body is the next step), the step again.
+asks for (one pool task each, or a Celery chord whose body is the next step), the step again,
+and the calibration jobs of :mod:`navhealth.calibrations.tasks` (one task each), sent as soon
+as the analysis or identification that queued them is over.
 The API process owns a :class:`Sweeper` thread that re-sends jobs left behind by a crash, at
 start and every ``NAVHEALTH_SWEEP_INTERVAL_S``.
 """
@@ -21,9 +23,16 @@ from typing import Any, Protocol
 
 from sqlalchemy.orm import Session, sessionmaker
 
+from navhealth.calibrations import tasks as calibration_tasks
 from navhealth.config import Settings
 from navhealth.fleet import identify_tasks
 from navhealth.flights import tasks
+from navhealth.worker_calibrations import (
+    CALIBRATE,
+    CalibrationPool,
+    add_calibration_task,
+    send_calibrations_from_worker,
+)
 
 log = logging.getLogger(__name__)
 
@@ -33,6 +42,7 @@ class Runner(Protocol):
 
     def submit(self, job_id: str) -> None: ...
     def submit_identification(self, job_id: str) -> None: ...
+    def submit_calibration(self, job_id: str) -> None: ...
     def pending(self, job_id: str) -> bool: ...
     def healthy(self) -> tuple[bool, str]: ...
     def close(self) -> None: ...
@@ -61,7 +71,7 @@ def _pool_ident_curve(job_id: str, spec: dict[str, Any]) -> str:
     return identify_tasks.run_curve(job_id, spec)
 
 
-class LocalRunner:
+class LocalRunner(CalibrationPool):
     """A process pool owned by the server (spawned processes, sized to the CPUs).
 
     A pool process that dies (killed, out of memory) breaks the pool: the pool is rebuilt and
@@ -134,6 +144,8 @@ class LocalRunner:
             tasks.fail_unexpected(self.sessions, job_id, f"{type(exc).__name__}: {exc}")
         elif fut.result() == "retry":
             self.submit(job_id)
+        elif fut.result() == "succeeded":
+            self._send_calibrations()
 
     # identification: the step runs in the pool; its per-flight tasks are pool tasks each, and
     # the last of them to finish sends the step again. The job id stays in ``_inflight`` until
@@ -174,6 +186,8 @@ class LocalRunner:
         outcome = fut.result()
         if outcome.kind != "fanout" or self._closed:  # closed: the sweeper resumes it later
             self._release(job_id)
+            if outcome.kind == "succeeded":  # an adopted model queues its calibrations
+                self._send_calibrations()
             return
         left = [len(outcome.specs)]
         lost = [False]
@@ -244,7 +258,11 @@ def celery_app(broker_url: str, queue: str, max_attempts: int) -> Any:
         outcome = tasks.run_job(job_id)
         if outcome == "retry":
             raise self.retry(countdown=min(30, 2 ** (self.request.retries or 0)))
+        if outcome == "succeeded":
+            send_calibrations_from_worker(app)
         return outcome
+
+    add_calibration_task(app, max_attempts)
 
     @app.task(name=IDENT_CURVE, ignore_result=False, acks_late=True)
     def identify_curve_task(job_id: str, spec: dict[str, Any]) -> str:
@@ -260,6 +278,8 @@ def celery_app(broker_url: str, queue: str, max_attempts: int) -> Any:
                 group(identify_curve_task.si(job_id, spec) for spec in outcome.specs),
                 identify_step_task.si(job_id),
             ).apply_async()
+        elif outcome.kind == "succeeded":
+            send_calibrations_from_worker(app)
         return outcome.kind
 
     @worker_process_init.connect(weak=False)
@@ -286,6 +306,9 @@ class CeleryRunner:
 
     def submit_identification(self, job_id: str) -> None:
         self.app.send_task(IDENT_STEP, args=[job_id], queue=self.settings.celery_queue)
+
+    def submit_calibration(self, job_id: str) -> None:
+        self.app.send_task(CALIBRATE, args=[job_id], queue=self.settings.celery_queue)
 
     def pending(self, job_id: str) -> bool:
         return False
@@ -347,8 +370,14 @@ class Sweeper(threading.Thread):
         submit = getattr(self.runner, "submit_identification", None)  # a test's runner may lack it
         if submit is None:
             return sent
-        return sent + identify_tasks.sweep(
+        sent += identify_tasks.sweep(
             self.sessions, self.settings, submit, all_queued=all_queued, skip=self.runner.pending
+        )
+        calibrate = getattr(self.runner, "submit_calibration", None)
+        if calibrate is None:
+            return sent
+        return sent + calibration_tasks.sweep(
+            self.sessions, self.settings, calibrate, all_queued=all_queued, skip=self.runner.pending
         )
 
     def sweep_orphans(self) -> tuple[int, int]:

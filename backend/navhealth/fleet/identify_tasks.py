@@ -178,6 +178,17 @@ def _finish(
                     {sn: (result.model.identified or {}).get(sn) for sn in changed}
                 ),
             )
+        if version is not None:  # its tolerances, for the profiles the unit flies (issue 15.3)
+            from navhealth.calibrations import service as calibrations
+
+            try:  # never at the cost of the adoption: the next flights queue them too
+                with s.begin_nested():
+                    calibrations.after_adoption(
+                        s, org_id=job.org_id, serial=job.unit_serial, aircraft_id=job.aircraft_id,
+                        model=result.model, model_version_id=version.id, settings=ctx.settings,
+                    )  # fmt: skip
+            except Exception:
+                log.exception("queueing the calibrations of job %s's model failed", job.id)
         job.model_version_id = version.id if version else None
         job.result = {
             "adopted": sorted(changed),
