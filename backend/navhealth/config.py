@@ -30,6 +30,12 @@ class Settings(BaseSettings):
     #: Celery queue name (several deployments may share one Redis)
     celery_queue: str = "navhealth"
     max_upload_mb: float = 512.0
+    #: a request answered before its body was read (401/413/415 ...) has the rest of its body
+    #: read and discarded first, so that clients that send the whole body before reading see
+    #: the answer (issue 16 H4): bodies up to this size [MiB]; 0 means the upload limit + 64
+    drain_max_mb: float = Field(default=0.0, ge=0)
+    #: ... and for at most this long [s]
+    drain_timeout_s: float = Field(default=30.0, ge=0)
     #: local pool size; 0 means one process per CPU
     pool_workers: int = 0
     #: warm the numba kernels in each pool/worker process before the first job
@@ -67,6 +73,13 @@ class Settings(BaseSettings):
     @property
     def max_upload_bytes(self) -> int:
         return int(self.max_upload_mb * (1 << 20))
+
+    @property
+    def drain_max_bytes(self) -> int:
+        """Largest request body drained before an early answer (``drain_max_mb``)."""
+        if self.drain_max_mb > 0:
+            return int(self.drain_max_mb * (1 << 20))
+        return self.max_upload_bytes + (64 << 20)
 
     @property
     def heartbeat_s(self) -> float:

@@ -139,6 +139,12 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
         redoc_url=None,
     )
     install_handlers(app, on_error=lambda status: _count_error(app, status))
+    from navhealth.early_answer import DrainBodyMiddleware
+
+    # an answer given before the body was read must reach clients still sending it (H4)
+    app.add_middleware(
+        DrainBodyMiddleware, max_bytes=settings.drain_max_bytes, timeout_s=settings.drain_timeout_s
+    )
     document_errors(app, settings.session_cookie)
     app.state.login_throttle = _login_throttle(settings)
 
