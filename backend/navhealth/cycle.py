@@ -49,6 +49,7 @@ from navhealth.estimation import (
 )
 from navhealth.flightlog.log import FlightLog, Manifest
 from navhealth.flightlog.reader import TRUTH_COLUMNS
+from navhealth.flightlog.units import WARNINGS_KEY as UNIT_WARNINGS
 from navhealth.kinematics.rotations import quat_to_euler
 from navhealth.sensor_model import SENSORS, SensorModel
 
@@ -110,7 +111,10 @@ class Report:
                 "advisories": self.advisories,
                 "summary": self.summary(),
                 "flight_profile": (self.profile or FlightProfile.of_log(self.log)).to_json(),
-                "warnings": list(self.tolerances.get("warnings", [])),
+                "warnings": [
+                    *self.tolerances.get("warnings", []),
+                    *m.extra.get(UNIT_WARNINGS, []),  # the reader's unit evidence (issue 16)
+                ],
                 "insufficient_data": bool(self.insufficient),
                 "insufficient_data_reasons": list(self.insufficient),
                 "tolerances": {

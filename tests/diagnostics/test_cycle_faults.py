@@ -5,12 +5,15 @@ Monte-Carlo rates (false alarms, sensitivity, identification coverage) are in ma
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from navhealth.cycle import analyze_flight
 from navhealth.diagnostics.decision import CAUSAL_NOTE
 from navhealth.estimation.consistency import true_state
+from navhealth.flightlog.units import with_unit_warnings
 from navhealth.sensor_model import SENSORS, default_model
 from navhealth.simulation import simulate_flight
 
@@ -107,6 +110,9 @@ def test_gnss_outlier_bursts_are_glitches_not_failures(model):
     assert np.max(np.linalg.norm(X[:, 0:3], axis=1)) <= 2.0
     assert doc["sensors"]["gnss"]["state"] == "degraded"  # glitching, so an advisory says so
     assert any(a["sensor"] == "gnss" for a in doc["advisories"])
+    # the reader's unit warnings (issue 16) follow the tolerance warnings in the report
+    warned = dataclasses.replace(report, log=with_unit_warnings(log, ["gyro: suggestive"]))
+    assert warned.to_json()["warnings"] == [*doc["warnings"], "gyro: suggestive"]
 
 
 def test_identification_fills_the_report(model):

@@ -21,6 +21,7 @@ from .identifiers import manifest_problems
 from .limits import DEFAULT_LIMITS, Limits
 from .log import FlightLog
 from .reader import read_flightlog
+from .units import log_unit_evidence, with_unit_warnings
 
 #: (name, sniff(head_bytes, path) -> bool, read(path_or_bytes, limits) -> FlightLog)
 Sniffer = Callable[[bytes, Path | None], bool]
@@ -109,6 +110,10 @@ def read_any(
                 )
             log = _apply_overrides(log, tail=tail, flight_id=flight_id, start_utc=start_utc)
             problems = manifest_problems(log.manifest)  # every format, and the overrides
+            if name != READERS[0][0]:  # the v1 reader checks its units itself
+                units = log_unit_evidence(log)
+                problems += [Problem(None, None, None, e) for e in units.errors]
+                log = with_unit_warnings(log, units.warnings)
             if problems:
                 raise FlightLogError(problems, str(path) if path is not None else None)
             return log

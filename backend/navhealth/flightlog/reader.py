@@ -21,6 +21,7 @@ from .errors import FlightLogError
 from .limits import DEFAULT_LIMITS, Limits
 from .log import AirData, FlightLog, GnssData, ImuData, Manifest, Truth
 from .manifest import parse_manifest
+from .units import check_units, with_unit_warnings
 
 FloatArray = NDArray[np.float64]
 
@@ -229,6 +230,12 @@ def read_flightlog(
                     "times that are not IMU epochs",
                 )
 
+    # units: g for m/s^2, deg/s for rad/s, when the log's own magnitudes prove it
+    unit_warnings: list[str] = []
+    if f is not None and w is not None and gnss_tab is not None and kwargs is not None and not out:
+        assert imu_tab is not None and kind is not None and rate is not None
+        unit_warnings = _check_units(imu_tab, kind, f, w, gnss_tab, kwargs, rate, out)
+
     # coarse alignment needs a stationary start
     if kwargs is not None and not kwargs["initial"].has_attitude and f is not None and not out:
         assert w is not None and imu_tab is not None
@@ -240,7 +247,43 @@ def read_flightlog(
             out.add(None, "flight log could not be read")
         raise FlightLogError(out.problems, source=_source_name(source))
     assert rate is not None
-    return _build(kwargs, kind, rate, imu_tab, gnss_tab, air_tab, truth_tab)
+    log = _build(kwargs, kind, rate, imu_tab, gnss_tab, air_tab, truth_tab)
+    return with_unit_warnings(log, unit_warnings)
+
+
+def _check_units(
+    imu_tab: Table,
+    kind: str,
+    f: FloatArray,
+    w: FloatArray,
+    gnss_tab: Table,
+    kwargs: dict[str, Any],
+    rate: float,
+    out: Collector,
+) -> list[str]:
+    """Unit proofs become problems on the IMU columns; the suggestive evidence is returned."""
+    if not all(c in gnss_tab.columns for c in ("t", "vn", "ve", "vd")):
+        return []
+    t = imu_tab.columns["t"]
+    dt = np.empty(t.size)
+    dt[0] = 1.0 / rate
+    dt[1:] = np.diff(t)
+    ini = kwargs["initial"]
+    ev = check_units(
+        t,
+        f * dt[:, None],
+        w * dt[:, None],
+        gnss_tab.columns["t"],
+        _stack(gnss_tab, ("vn", "ve", "vd")),
+        rate_hz=rate,
+        lat_deg=ini.lat_deg,
+        alt_m=ini.alt_m,
+    )
+    cols = IMU_COLUMNS[kind]
+    for msg in ev.errors:
+        names = cols[1:4] if msg.startswith("accelerometer") else cols[4:7]
+        out.add("imu.csv", msg, column=",".join(names))
+    return ev.warnings
 
 
 def _build(
