@@ -89,7 +89,7 @@ class ErrorOut(BaseModel):
 
 
 _DESCRIPTIONS = {
-    400: "bad request",
+    400: "bad request (e.g. a body that cannot be parsed)",
     401: "no or invalid credentials (send `Authorization: Bearer <api key>` or a session)",
     403: "the caller may not do this (permission, scope or CSRF token)",
     404: "no such resource in the caller's organisation",
@@ -147,6 +147,8 @@ def document_errors(app: FastAPI, session_cookie: str) -> None:
                     codes |= {401, 429}
                 if "{" in path:
                     codes.add(404)
+                if "requestBody" in op:
+                    codes.add(400)  # a body that cannot be parsed (FastAPI answers 400)
                 responses = op["responses"]
                 for code in codes:
                     responses.setdefault(str(code), {"description": _DESCRIPTIONS[code]})

@@ -12,7 +12,7 @@ from contextlib import asynccontextmanager
 from typing import Any
 
 from fastapi import FastAPI, Request
-from fastapi.responses import JSONResponse, Response
+from fastapi.responses import JSONResponse, PlainTextResponse, Response
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Counter, generate_latest
 from prometheus_client.core import GaugeMetricFamily, SummaryMetricFamily
 from sqlalchemy import func, select
@@ -189,7 +189,12 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
         }
         return JSONResponse(body, status_code=200 if ok else 503)
 
-    @app.get("/metrics", tags=["operations"], responses=error_responses(401, 403))
+    @app.get(
+        "/metrics",
+        tags=["operations"],
+        response_class=PlainTextResponse,  # documents the Prometheus text format, not JSON
+        responses=error_responses(401, 403),
+    )
     def metrics(request: Request) -> Response:
         """Prometheus text format: jobs by state, durations, uploads, errors.
 

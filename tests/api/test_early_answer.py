@@ -9,39 +9,19 @@ is Python's urllib, which sends the whole body (no ``Expect: 100-continue``, and
 from __future__ import annotations
 
 import socket
-import threading
 import time
 import urllib.error
 import urllib.request
 
 import pytest
-import uvicorn
 
 from navhealth.main import create_app
 
 from .helpers import make_org, new_database, service_settings
+from .live import NullRunner, serve
 
 BOUNDARY = "nh-early-answer"
 MB = 1 << 20
-
-
-class _NullRunner:
-    name = "test"
-
-    def submit(self, job_id):
-        pass
-
-    def submit_identification(self, job_id):
-        pass
-
-    def pending(self, job_id):
-        return False
-
-    def healthy(self):
-        return True, "test"
-
-    def close(self):
-        pass
 
 
 @pytest.fixture(scope="module", params=["httptools", "h11"])
@@ -53,23 +33,8 @@ def server(request, tmp_path_factory):
         url, tmp / "data", max_upload_mb=4.0, drain_max_mb=16.0, drain_timeout_s=2.0
     )
     _, key = make_org(url)
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    config = uvicorn.Config(
-        create_app(settings, runner=_NullRunner()), http=request.param, log_level="warning"
-    )
-    srv = uvicorn.Server(config)
-    thread = threading.Thread(target=srv.run, kwargs={"sockets": [sock]}, daemon=True)
-    thread.start()
-    t0 = time.monotonic()
-    while not srv.started:
-        assert thread.is_alive() and time.monotonic() - t0 < 30, "server did not start"
-        time.sleep(0.02)
-    yield f"http://127.0.0.1:{port}", key
-    srv.should_exit = True
-    thread.join(10)
-    sock.close()
+    with serve(create_app(settings, runner=NullRunner()), http=request.param) as base:
+        yield base, key
     drop()
 
 
