@@ -142,12 +142,14 @@ def check_units(
     dt[0] = 1.0 / rate_hz
     dt[1:] = np.diff(t)
     ok = np.isfinite(dt) & (dt > 0) & np.isfinite(dv).all(axis=1) & np.isfinite(dtheta).all(axis=1)
-    f = dv[ok] / dt[ok, None]  # f = dv / dt, specific force [m/s^2 as claimed]
-    w = dtheta[ok] / dt[ok, None]  # omega = dtheta / dt [rad/s as claimed]
-    if f.shape[0] < 2:
+    if np.count_nonzero(ok) < 2:
         return UnitEvidence(errors, warnings, nan, gamma, nan, nan, 0.0, nan)
+    # magnitudes only (no (N, 3) copies of a long log): |f| = |dv| / dt, |omega| = |dtheta| / dt
+    dv_ok, dth_ok = (dv, dtheta) if ok.all() else (dv[ok], dtheta[ok])
+    mag_f = np.sqrt(np.einsum("ij,ij->i", dv_ok, dv_ok)) / dt[ok]
+    mag_w = np.sqrt(np.einsum("ij,ij->i", dth_ok, dth_ok)) / dt[ok]
 
-    med_f = float(np.median(np.linalg.norm(f, axis=1)))
+    med_f = float(np.median(mag_f))
     lo, hi = G_UNITS_BAND
     if lo <= med_f <= hi:
         errors.append(
@@ -162,7 +164,7 @@ def check_units(
             "check the channel's unit and scale"
         )
 
-    med_w = float(np.median(np.linalg.norm(w, axis=1)))
+    med_w = float(np.median(mag_w))
     slope, corr, turning, n_turns = _gyro_vs_track(t, dv, dtheta, t_gnss, v_n)
     enough = turning >= MIN_TURNING_RAD and n_turns >= MIN_TURNING_WINDOWS
     fit = (
