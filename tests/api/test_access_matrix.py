@@ -73,9 +73,9 @@ RULES: dict[tuple[str, str], Rule] = {
     ("GET", "/lang/{code}"): Rule("public"),
     ("GET", "/login"): Rule("public"),
     # signing in and out (run last: they end the callers' sessions)
-    ("POST", "/api/v1/session"): Rule(
-        "session", json={"username": "nobody-matrix", "password": "wrong"}
-    ),
+    # an empty body (422): a wrong password would count against the shared client's address
+    # in the sign-in back-off that the other tests of the session share
+    ("POST", "/api/v1/session"): Rule("session", json={}),
     ("DELETE", "/api/v1/session"): Rule("session"),
     ("POST", "/login"): Rule("session", form=True),
     ("POST", "/logout"): Rule("session", form=True),
