@@ -38,6 +38,9 @@ class Settings(BaseSettings):
     max_attempts: int = Field(default=3, ge=1)
     #: a running job whose heartbeat is older than this is taken as lost [s]
     job_stale_s: float = Field(default=120.0, gt=0)
+    #: an analysis running longer than this is killed and charged one attempt [s]; 0: no limit
+    #: (local pool: the process is killed; Celery: soft limit, hard limit 30 s later)
+    job_timeout_s: float = Field(default=1800.0, ge=0)
     #: how often the sweeper looks for lost jobs [s]; 0 disables the periodic sweep
     sweep_interval_s: float = 30.0
     #: temp uploads and unreferenced raw logs untouched this long are crash leftovers [s]

@@ -1,4 +1,5 @@
-"""Job runners: the in-server process pool (``NAVHEALTH_QUEUE=local``) and Celery on Redis.
+"""Job runners: the in-server process pool (``NAVHEALTH_QUEUE=local``, in
+:mod:`navhealth.local_runner`) and Celery on Redis.
 
 Both run :func:`navhealth.flights.tasks.run_job` with a job id and nothing else, and the
 identification jobs of :mod:`navhealth.fleet.identify_tasks`: a step, the per-flight tasks it
@@ -10,12 +11,9 @@ start and every ``NAVHEALTH_SWEEP_INTERVAL_S``.
 from __future__ import annotations
 
 import logging
-import multiprocessing
 import os
 import threading
 import time
-from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
 from functools import lru_cache
 from typing import Any, Protocol
 
@@ -24,6 +22,9 @@ from sqlalchemy.orm import Session, sessionmaker
 from navhealth.config import Settings
 from navhealth.fleet import identify_tasks
 from navhealth.flights import tasks
+from navhealth.local_runner import LocalRunner
+
+__all__ = ["CeleryRunner", "LocalRunner", "Runner", "Sweeper", "make_runner"]
 
 log = logging.getLogger(__name__)
 
@@ -38,179 +39,6 @@ class Runner(Protocol):
     def close(self) -> None: ...
 
 
-# --- local process pool ------------------------------------------------------------------------
-
-
-def _pool_init(settings_json: str) -> None:
-    settings = Settings.model_validate_json(settings_json)
-    logging.basicConfig(level=logging.INFO)
-    tasks.init_context(settings)
-    if settings.warmup:
-        log.info("pool process %d warmed up in %.1f s", os.getpid(), tasks.warm_up())
-
-
-def _pool_run(job_id: str) -> str:
-    return tasks.run_job(job_id)
-
-
-def _pool_ident_step(job_id: str) -> identify_tasks.StepOutcome:
-    return identify_tasks.run_step(job_id)
-
-
-def _pool_ident_curve(job_id: str, spec: dict[str, Any]) -> str:
-    return identify_tasks.run_curve(job_id, spec)
-
-
-class LocalRunner:
-    """A process pool owned by the server (spawned processes, sized to the CPUs).
-
-    A pool process that dies (killed, out of memory) breaks the pool: the pool is rebuilt and
-    every job it held is re-queued (or failed when out of attempts) and sent again.
-    """
-
-    name = "local"
-
-    def __init__(self, settings: Settings, sessions: sessionmaker[Session]) -> None:
-        self.settings = settings
-        self.sessions = sessions
-        self._lock = threading.RLock()
-        self._inflight: dict[str, int] = {}  # job id -> pool generation
-        self._generation = 0
-        self._closed = False
-        self._pool = self._new_pool()
-
-    def _new_pool(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(
-            max_workers=self.settings.pool_size,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_pool_init,
-            initargs=(self.settings.model_dump_json(),),
-        )
-
-    def pids(self) -> list[int]:
-        """Process ids of the pool's workers (tests kill one)."""
-        procs = getattr(self._pool, "_processes", None) or {}
-        return list(procs)
-
-    def pending(self, job_id: str) -> bool:
-        with self._lock:
-            return job_id in self._inflight
-
-    def submit(self, job_id: str) -> None:
-        with self._lock:
-            if self._closed or job_id in self._inflight:
-                return
-            try:
-                fut = self._pool.submit(_pool_run, job_id)
-            except BrokenProcessPool:
-                self._rebuild(self._generation)
-                fut = self._pool.submit(_pool_run, job_id)
-            self._inflight[job_id] = self._generation
-            gen = self._generation
-        fut.add_done_callback(lambda f: self._done(job_id, gen, f))
-
-    def _rebuild(self, generation: int) -> None:
-        with self._lock:
-            if generation != self._generation or self._closed:
-                return  # already rebuilt
-            log.warning("a pool process died; rebuilding the pool")
-            old = self._pool
-            self._generation += 1
-            self._pool = self._new_pool()
-        old.shutdown(wait=False, cancel_futures=True)
-
-    def _done(self, job_id: str, generation: int, fut: Future[str]) -> None:
-        with self._lock:
-            self._inflight.pop(job_id, None)
-        if fut.cancelled():
-            return
-        exc = fut.exception()
-        if isinstance(exc, BrokenProcessPool):
-            self._rebuild(generation)
-            if tasks.requeue_lost(self.sessions, job_id, "worker process died"):
-                self.submit(job_id)
-        elif exc is not None:
-            log.error("job %s raised in the pool: %r", job_id, exc)
-            tasks.fail_unexpected(self.sessions, job_id, f"{type(exc).__name__}: {exc}")
-        elif fut.result() == "retry":
-            self.submit(job_id)
-
-    # identification: the step runs in the pool; its per-flight tasks are pool tasks each, and
-    # the last of them to finish sends the step again. The job id stays in ``_inflight`` until
-    # then, so the sweeper leaves it alone.
-
-    def submit_identification(self, job_id: str) -> None:
-        with self._lock:
-            if self._closed or job_id in self._inflight:
-                return
-            fut, gen = self._submit_pool(_pool_ident_step, job_id)
-            self._inflight[job_id] = gen
-        fut.add_done_callback(lambda f: self._ident_step_done(job_id, gen, f))
-
-    def _submit_pool(self, fn: Any, *args: Any) -> tuple[Future[Any], int]:
-        with self._lock:
-            try:
-                return self._pool.submit(fn, *args), self._generation
-            except BrokenProcessPool:
-                self._rebuild(self._generation)
-                return self._pool.submit(fn, *args), self._generation
-
-    def _ident_step_done(self, job_id: str, generation: int, fut: Future[Any]) -> None:
-        if fut.cancelled():
-            self._release(job_id)
-            return
-        exc = fut.exception()
-        if isinstance(exc, BrokenProcessPool):
-            self._rebuild(generation)
-            self._release(job_id)
-            if identify_tasks.requeue_lost(self.sessions, job_id, "worker process died"):
-                self.submit_identification(job_id)
-            return
-        if exc is not None:
-            self._release(job_id)
-            log.error("identification %s raised in the pool: %r", job_id, exc)
-            identify_tasks.fail_unexpected(self.sessions, job_id, f"{type(exc).__name__}: {exc}")
-            return
-        outcome = fut.result()
-        if outcome.kind != "fanout" or self._closed:  # closed: the sweeper resumes it later
-            self._release(job_id)
-            return
-        left = [len(outcome.specs)]
-        lost = [False]
-
-        def one_done(f: Future[Any], gen: int) -> None:
-            if not f.cancelled() and isinstance(f.exception(), BrokenProcessPool):
-                self._rebuild(gen)
-                lost[0] = True
-            elif not f.cancelled() and f.exception() is not None:
-                log.error("identification task of %s raised: %r", job_id, f.exception())
-            with self._lock:
-                left[0] -= 1
-                last = left[0] == 0
-            if last:
-                self._release(job_id)
-                if not lost[0] or identify_tasks.requeue_lost(
-                    self.sessions, job_id, "worker process died"
-                ):
-                    self.submit_identification(job_id)  # resumes from the stored curves
-
-        for spec in outcome.specs:
-            f, gen = self._submit_pool(_pool_ident_curve, job_id, spec)
-            f.add_done_callback(lambda f, gen=gen: one_done(f, gen))
-
-    def _release(self, job_id: str) -> None:
-        with self._lock:
-            self._inflight.pop(job_id, None)
-
-    def healthy(self) -> tuple[bool, str]:
-        return (not self._closed, f"local pool of {self.settings.pool_size}")
-
-    def close(self) -> None:
-        with self._lock:
-            self._closed = True
-        self._pool.shutdown(wait=False, cancel_futures=True)
-
-
 # --- Celery ------------------------------------------------------------------------------------
 
 TASK_NAME = "navhealth.run_job"
@@ -218,11 +46,27 @@ IDENT_STEP = "navhealth.identify_step"
 IDENT_CURVE = "navhealth.identify_curve"
 
 
+#: seconds between Celery's soft time limit (an exception in the task) and its hard one (the
+#: child killed), for an analysis stuck where the exception cannot reach it
+HARD_LIMIT_GRACE_S = 30.0
+
+
 @lru_cache(maxsize=4)
-def celery_app(broker_url: str, queue: str, max_attempts: int) -> Any:
-    """The Celery app for one broker and queue (only job ids travel through it)."""
+def celery_app(broker_url: str, queue: str, max_attempts: int, timeout_s: float = 0.0) -> Any:
+    """The Celery app for one broker and queue (only job ids travel through it).
+
+    ``timeout_s`` > 0 bounds an analysis (``NAVHEALTH_JOB_TIMEOUT_S``): the soft time limit
+    fails the attempt as ``timed out after N s``; the hard limit kills the child and the
+    sweeper re-sends the job once its heartbeat is stale.
+    """
     from celery import Celery
+    from celery.exceptions import SoftTimeLimitExceeded
     from celery.signals import worker_process_init
+
+    tasks.timeout_errors = (SoftTimeLimitExceeded,)
+    limits: dict[str, float] = {}
+    if timeout_s > 0:
+        limits = {"soft_time_limit": timeout_s, "time_limit": timeout_s + HARD_LIMIT_GRACE_S}
 
     # the result backend carries only the identification chords' counters and small results
     app = Celery("navhealth", broker=broker_url, backend=broker_url)
@@ -239,7 +83,7 @@ def celery_app(broker_url: str, queue: str, max_attempts: int) -> Any:
         worker_hijack_root_logger=False,
     )
 
-    @app.task(name=TASK_NAME, bind=True, max_retries=max_attempts)
+    @app.task(name=TASK_NAME, bind=True, max_retries=max_attempts, **limits)
     def run_job_task(self: Any, job_id: str) -> str:
         outcome = tasks.run_job(job_id)
         if outcome == "retry":
@@ -279,7 +123,12 @@ class CeleryRunner:
 
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
-        self.app = celery_app(settings.broker_url, settings.celery_queue, settings.max_attempts)
+        self.app = celery_app(
+            settings.broker_url,
+            settings.celery_queue,
+            settings.max_attempts,
+            settings.job_timeout_s,
+        )
 
     def submit(self, job_id: str) -> None:
         self.app.send_task(TASK_NAME, args=[job_id], queue=self.settings.celery_queue)
@@ -311,7 +160,9 @@ def make_runner(settings: Settings, sessions: sessionmaker[Session]) -> Runner:
 
 def run_celery_worker(settings: Settings, *, concurrency: int | None = None) -> None:
     """``navhealth worker``: a Celery worker consuming the job queue (blocks)."""
-    app = celery_app(settings.broker_url, settings.celery_queue, settings.max_attempts)
+    app = celery_app(
+        settings.broker_url, settings.celery_queue, settings.max_attempts, settings.job_timeout_s
+    )
     argv = [
         "worker",
         "--loglevel=INFO",
@@ -337,7 +188,13 @@ class Sweeper(threading.Thread):
 
     def sweep(self, *, startup: bool = False) -> list[str]:
         all_queued = startup and self.runner.name == "local"
-        sent = tasks.sweep(
+        # first the jobs a dead server of this host was running: back to queued, uncounted,
+        # before the stale-heartbeat rule below would charge them
+        recover = getattr(self.runner, "recover_interrupted", None)
+        recovered = recover() if recover is not None else []
+        for job_id in recovered:
+            self.runner.submit(job_id)
+        sent = recovered + tasks.sweep(
             self.sessions,
             self.settings,
             self.runner.submit,

@@ -52,12 +52,15 @@ class WorkerContext:
     sessions: sessionmaker[Session]
     store: RawStore
     pid: int
+    #: ``local-<runner id>`` in a local pool process: claims carry it, so a server's next
+    #: start can tell the jobs its dead predecessor was running (not their own crash)
+    runner_tag: str | None = None
 
 
 _CTX: WorkerContext | None = None
 
 
-def init_context(settings: Settings) -> WorkerContext:
+def init_context(settings: Settings, runner_tag: str | None = None) -> WorkerContext:
     """Build (or rebuild after a fork) this process's context."""
     global _CTX
     from navhealth.all_models import import_models
@@ -65,7 +68,7 @@ def init_context(settings: Settings) -> WorkerContext:
     import_models()
     engine = make_engine(settings.database_url)
     _CTX = WorkerContext(
-        settings, make_sessionmaker(engine), RawStore(settings.data_dir), os.getpid()
+        settings, make_sessionmaker(engine), RawStore(settings.data_dir), os.getpid(), runner_tag
     )
     return _CTX
 
@@ -91,13 +94,20 @@ def warm_up() -> float:
     return time.perf_counter() - t0
 
 
+#: exceptions meaning "the job outlived NAVHEALTH_JOB_TIMEOUT_S" (the Celery app registers its
+#: soft time limit's), reported as such instead of by their class name
+timeout_errors: tuple[type[BaseException], ...] = ()
+
+
 class _Permanent(Exception):
     """A failure that another attempt cannot fix."""
 
 
 def claim(ctx: WorkerContext, job_id: str) -> str | None:
     """Take the job for this process; returns the worker token, or None when not ours."""
-    token = f"{socket.gethostname()}:{os.getpid()}:{secrets.token_hex(4)}"
+    token = f"{socket.gethostname()[:40]}:{os.getpid()}:{secrets.token_hex(4)}"
+    if ctx.runner_tag:
+        token += f"@{ctx.runner_tag}"
     now = utcnow()
     stale_before = now - timedelta(seconds=ctx.settings.job_stale_s)
     with ctx.sessions.begin() as s:
@@ -303,7 +313,10 @@ def run_job(job_id: str, ctx: WorkerContext | None = None) -> str:
             return _fail(ctx, job_id, token, str(exc), permanent=True)
         except Exception as exc:
             log.error("job %s attempt failed:\n%s", job_id, traceback.format_exc())
-            return _fail(ctx, job_id, token, f"{type(exc).__name__}: {exc}", permanent=False)
+            reason = f"{type(exc).__name__}: {exc}"
+            if isinstance(exc, timeout_errors):
+                reason = f"timed out after {ctx.settings.job_timeout_s:g} s"
+            return _fail(ctx, job_id, token, reason, permanent=False)
     finally:
         beat.stopped.set()
     try:
@@ -377,6 +390,8 @@ def sweep(
             .with_for_update()
         )
         for job in lost:
+            if skip(job.id):  # its runner still holds it (and bounds it by the job timeout)
+                continue
             flight = s.get_one(Flight, job.flight_id)
             if job.attempts >= job.max_attempts:
                 job.status, job.finished_at, flight.status = "failed", now, "failed"
