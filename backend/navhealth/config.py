@@ -41,6 +41,8 @@ class Settings(BaseSettings):
     #: an analysis running longer than this is killed and charged one attempt [s]; 0: no limit
     #: (local pool: the process is killed; Celery: soft limit, hard limit 30 s later)
     job_timeout_s: float = Field(default=1800.0, ge=0)
+    #: ``/healthz`` says ``degraded`` (still 200) when the oldest queued job waited longer [s]
+    health_max_queue_age_s: float = Field(default=3600.0, gt=0)
     #: how often the sweeper looks for lost jobs [s]; 0 disables the periodic sweep
     sweep_interval_s: float = 30.0
     #: temp uploads and unreferenced raw logs untouched this long are crash leftovers [s]

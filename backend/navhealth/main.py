@@ -164,19 +164,26 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
 
     @app.get("/healthz", tags=["operations"])
     def healthz(request: Request) -> JSONResponse:
-        """200 when the database answers and the queue is usable, 503 otherwise."""
-        checks: dict[str, str] = {}
-        ok = True
+        """200 when the database answers and the queue is usable, 503 otherwise.
+
+        ``jobs`` gives the queue's length, the running jobs and the age of the oldest queued
+        job; ``status`` is ``degraded`` (still 200) when that age exceeds
+        ``NAVHEALTH_HEALTH_MAX_QUEUE_AGE_S``.
+        """
+        checks: dict[str, Any] = {}
+        ok, degraded = True, False
         try:
             ping(request.app.state.engine)
             checks["database"] = "ok"
+            checks["jobs"] = _job_queue(request.app.state.read_sessions)
+            degraded = checks["jobs"]["oldest_queued_s"] > settings.health_max_queue_age_s
         except Exception as exc:
             ok, checks["database"] = False, f"error: {exc}"
         q_ok, detail = request.app.state.runner.healthy()
         ok = ok and q_ok
         checks["queue"] = ("ok: " if q_ok else "error: ") + detail
         body = {
-            "status": "ok" if ok else "error",
+            "status": "error" if not ok else "degraded" if degraded else "ok",
             "version": __version__,
             "algorithm": ALGORITHM_VERSION,
             **checks,
@@ -201,6 +208,28 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
         )
 
     return app
+
+
+def _job_queue(sessions: sessionmaker[Session]) -> dict[str, Any]:
+    """Queued and running analysis jobs, and how long the oldest queued one has waited [s]."""
+    from navhealth.db import utcnow
+    from navhealth.flights.models import Job
+
+    with sessions() as s:
+        counts = dict(
+            s.execute(
+                select(Job.status, func.count())
+                .where(Job.status.in_(("queued", "running")))
+                .group_by(Job.status)
+            ).all()
+        )
+        oldest = s.scalar(select(func.min(Job.created_at)).where(Job.status == "queued"))
+    age = 0.0 if oldest is None else max(0.0, (utcnow() - oldest).total_seconds())
+    return {
+        "queued": int(counts.get("queued", 0)),
+        "running": int(counts.get("running", 0)),
+        "oldest_queued_s": round(age, 1),
+    }
 
 
 def _open_to(request: Request, networks: str) -> bool:
