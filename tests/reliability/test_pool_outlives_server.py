@@ -4,7 +4,7 @@ running is queued again without an attempt counted (M5).
 A real server on a fresh SQLite database runs a real analysis in its pool; the server is
 SIGKILL-ed mid-analysis (its pool processes must be gone within 5 s), started again (the job
 is re-run with ``attempts`` still 1), then SIGTERM-ed (pool gone, the job back to ``queued``
-with ``attempts`` 0).
+with ``attempts`` 0). The fast check of the mechanism alone is in ``test_procpool.py``.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import sys
 import time
 
 import httpx
+import pytest
 from tests.api.helpers import auth, flight_zip, make_org, new_database
 
 from navhealth.db import make_engine, make_sessionmaker
@@ -96,6 +97,7 @@ def _job(url: str, job_id: str) -> Job:
         engine.dispose()
 
 
+@pytest.mark.slow  # two server starts: ~20 s each on this loaded 2-core machine
 def test_pool_dies_with_the_server_and_its_job_is_not_charged(tmp_path):
     url, drop = new_database("sqlite", tmp_path)
     _, key = make_org(url)
@@ -139,7 +141,8 @@ def test_pool_dies_with_the_server_and_its_job_is_not_charged(tmp_path):
         pool = _children(second.proc.pid)
         assert pool
         os.kill(second.proc.pid, signal.SIGTERM)
-        assert second.proc.wait(30) == 0
+        # uvicorn re-raises the signal after its graceful shutdown (lifespan shutdown ran)
+        assert second.proc.wait(30) in (0, -signal.SIGTERM)
         t0 = time.monotonic()
         _wait(lambda: not any(_alive(p) for p in pool), 5, "pool gone after SIGTERM")
         sigterm_s = time.monotonic() - t0
