@@ -27,10 +27,10 @@ def redis_available() -> str | None:
 class WorkerProcess:
     """``navhealth worker`` in its own process group (so the test can kill all of it)."""
 
-    def __init__(self, env: dict[str, str], log_path) -> None:
+    def __init__(self, env: dict[str, str], log_path, command: list[str] | None = None) -> None:
         self.log = open(log_path, "ab")  # noqa: SIM115
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "navhealth.cli", "worker", "--concurrency", "1"],
+            command or [sys.executable, "-m", "navhealth.cli", "worker", "--concurrency", "1"],
             env=env,
             stdout=self.log,
             stderr=subprocess.STDOUT,
@@ -77,8 +77,8 @@ def celery_env(tmp_path):
     }
     workers: list[WorkerProcess] = []
 
-    def start_worker() -> WorkerProcess:
-        w = WorkerProcess(env, tmp_path / "worker.log")
+    def start_worker(command: list[str] | None = None, **extra_env: str) -> WorkerProcess:
+        w = WorkerProcess({**env, **extra_env}, tmp_path / "worker.log", command)
         workers.append(w)
         return w
 

@@ -35,10 +35,24 @@ def _behave(ctx: Any, job_id: str, token: str) -> dict[str, Any]:
             "model": None, "seconds": seconds}  # fmt: skip
 
 
-def run(job_id: str) -> str:
-    """The pool's job function: :func:`run_job` with the analysis replaced by ``_behave``."""
+def patch() -> None:
+    """Replace the analysis by ``_behave`` and the result rows by nothing, in this process."""
     from navhealth.flights import service, tasks
 
     tasks._analyze = _behave
     service.store_results = lambda *a, **k: None
+
+
+def run(job_id: str) -> str:
+    """The pool's job function: :func:`run_job` with the analysis replaced by ``_behave``."""
+    from navhealth.flights import tasks
+
+    patch()
     return tasks.run_job(job_id)
+
+
+#: ``navhealth worker`` (Celery) whose prefork children inherit :func:`patch`
+CELERY_WORKER = (
+    "from tests.reliability import pool_jobs; pool_jobs.patch(); "
+    "from navhealth.cli import main; main(['worker', '--concurrency', '1'])"
+)

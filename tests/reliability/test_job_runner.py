@@ -20,9 +20,11 @@ import zipfile
 from contextlib import contextmanager
 from datetime import timedelta
 
+import pytest
 from fastapi.testclient import TestClient
 from tests.api.helpers import (
     auth,
+    backends,
     flight_zip,
     make_org,
     new_database,
@@ -139,10 +141,11 @@ def _mark_running(url: str, job_id: str, token: str) -> None:
         engine.dispose()
 
 
-def test_jobs_of_a_dead_server_are_requeued_uncounted_at_start(tmp_path):
+@pytest.mark.parametrize("kind", backends())
+def test_jobs_of_a_dead_server_are_requeued_uncounted_at_start(tmp_path, kind):
     """What a SIGKILL-ed server leaves: jobs ``running`` with its runner's tag and a fresh
     heartbeat. A new server gives their attempt back; a live server's jobs are left alone."""
-    url, drop = new_database("sqlite", tmp_path)
+    url, drop = new_database(kind, tmp_path)
     data = tmp_path / "data"
     settings = service_settings(
         url, data, pool_workers=2, warmup=False, sweep_interval_s=0.5, job_stale_s=60.0
