@@ -87,6 +87,11 @@ class RunnerLock:
         self.path.unlink(missing_ok=True)
         self._fh.close()
 
+    def remove_dead(self) -> None:
+        """Remove the lock files dead runners left (the ones their jobs did not name)."""
+        for path in self.dir.glob("*.lock"):
+            self.dead(path.stem)
+
 
 class LocalRunner:
     """The server's own process pool (spawned processes, sized to the CPUs).
@@ -145,7 +150,9 @@ class LocalRunner:
         def gone(host: str, runner_id: str) -> bool:
             return host == self._host and self._runner_lock.dead(runner_id)
 
-        return release_interrupted(self.sessions, "server restart", gone)
+        released = release_interrupted(self.sessions, "server restart", gone)
+        self._runner_lock.remove_dead()
+        return released
 
     def submit(self, job_id: str) -> None:
         timeout = self.settings.job_timeout_s or None

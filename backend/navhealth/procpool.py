@@ -149,6 +149,7 @@ class ProcessPool:
         self._failed_spawns = 0
         self._spawn_after = 0.0
         self._wake_r, self._wake_w = os.pipe()
+        os.set_blocking(self._wake_w, False)  # a full pipe already means "wake up"
         self._thread = threading.Thread(target=self._loop, name="navhealth-pool", daemon=True)
         self._thread.start()
 
@@ -299,7 +300,13 @@ class ProcessPool:
             if w.conn in ready:
                 try:
                     while w.conn.poll():
-                        msg = w.conn.recv()
+                        try:
+                            msg = w.conn.recv()
+                        except (EOFError, OSError):
+                            raise
+                        except Exception as exc:  # a result that does not unpickle here
+                            task_id = w.task.id if w.task is not None else None
+                            msg = ("done", task_id, False, RuntimeError(f"unreadable: {exc!r}"))
                         if msg[0] == "ready":
                             w.ready = True
                             self._failed_spawns = 0
