@@ -27,21 +27,21 @@ def _pool_calibrate(job_id: str) -> str:
 
 
 class CalibrationPool:
-    """What :class:`navhealth.worker.LocalRunner` does with calibration jobs (a mixin: it
-    uses the runner's lock, in-flight map and pool)."""
+    """What :class:`navhealth.local_runner.LocalRunner` does with calibration jobs (a mixin:
+    it uses the runner's lock, in-flight map and pool). A calibration has no job timeout: it
+    is minutes of Monte Carlo by design, sized by its settings."""
 
     sessions: sessionmaker[Session]
     settings: Settings
     _lock: threading.RLock
     _closed: bool
-    _inflight: dict[str, int]
+    _inflight: dict[str, Future[Any]]
+    _pool: Any  # navhealth.procpool.ProcessPool
 
     if TYPE_CHECKING:  # the runner's own methods
 
-        def _submit_pool(self, fn: Any, *args: Any) -> tuple[Future[Any], int]: ...
         def submit(self, job_id: str) -> None: ...
         def pending(self, job_id: str) -> bool: ...
-        def _rebuild(self, generation: int) -> None: ...
         def _release(self, job_id: str) -> None: ...
 
     def _send_calibrations(self) -> None:
@@ -55,17 +55,16 @@ class CalibrationPool:
         with self._lock:
             if self._closed or job_id in self._inflight:
                 return
-            fut, gen = self._submit_pool(_pool_calibrate, job_id)
-            self._inflight[job_id] = gen
-        fut.add_done_callback(lambda f: self._calibration_done(job_id, gen, f))
+            fut = self._pool.submit(_pool_calibrate, job_id)
+            self._inflight[job_id] = fut
+        fut.add_done_callback(lambda f: self._calibration_done(job_id, f))
 
-    def _calibration_done(self, job_id: str, generation: int, fut: Future[str]) -> None:
+    def _calibration_done(self, job_id: str, fut: Future[str]) -> None:
         self._release(job_id)
-        if fut.cancelled():
+        if fut.cancelled() or self._closed:
             return
         exc = fut.exception()
-        if isinstance(exc, BrokenProcessPool):
-            self._rebuild(generation)
+        if isinstance(exc, BrokenProcessPool):  # its own process died: only this job is charged
             if calibration_tasks.requeue_lost(self.sessions, job_id, "worker process died"):
                 self.submit_calibration(job_id)
         elif exc is not None:
