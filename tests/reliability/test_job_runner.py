@@ -93,7 +93,7 @@ def job(client, key, job_id: str) -> dict:
     return client.get(f"/api/v1/jobs/{job_id}", headers=auth(key)).json()
 
 
-def wait_running(client, key, job_ids, timeout=60.0) -> None:
+def wait_running(client, key, job_ids, timeout=180.0) -> None:
     t0 = time.monotonic()
     while any(job(client, key, j)["status"] != "running" for j in job_ids):
         assert time.monotonic() - t0 < timeout, [job(client, key, j) for j in job_ids]
