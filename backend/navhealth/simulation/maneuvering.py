@@ -182,7 +182,7 @@ class _Cruise:
     def _advance(self, name: str, T: float, chord: float, psi_mean: float) -> None:
         self.x = self.x + chord * np.array([np.cos(psi_mean), np.sin(psi_mean)])
         segs = self.p.segments
-        if name == "cruise" and segs[-1][0] == "cruise":
+        if name == "cruise" and segs and segs[-1][0] == "cruise":
             segs[-1] = ("cruise", segs[-1][1], self.t + T)
         else:
             segs.append((name, self.t, self.t + T))

@@ -119,7 +119,6 @@ def _ramp_mean_sin(g1: float, g2: float) -> float:
     return float(np.sum(_GL_W8 * np.sin(g1 + (g2 - g1) * _s(x))) / 2.0)
 
 
-
 def _dds(u: FloatArray) -> FloatArray:
     """s''(u) = 60 u (1 - u) (1 - 2u)."""
     return 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u)

@@ -69,6 +69,13 @@ PHASES = (
     "approach",
     "landing",
     "stop",
+    # the other flight profiles (:mod:`navhealth.simulation.flight_profiles`)
+    "rotor_start",
+    "vertical",
+    "hover",
+    "transition",
+    "roll",
+    "rotor_stop",
 )
 
 # 3-point Gauss-Legendre rule on [-1, 1]
@@ -312,7 +319,19 @@ def reference_flight(
     heading0 = float(np.deg2rad(heading0_deg))
     plan = _plan(duration_s, heading0, int(seed))
     motion = _Motion(plan, duration_s, imu_hz, heading0)
+    start = (float(np.deg2rad(lat0_deg)), float(np.deg2rad(lon0_deg)), float(h0_m))
+    return _sample(motion, duration_s, imu_hz, start, plan.segments)
 
+
+def _sample(
+    motion: _Motion,
+    duration_s: float,
+    imu_hz: float,
+    start: tuple[float, float, float],
+    plan_segments: list[tuple[str, float, float]],
+) -> Trajectory:
+    """The trajectory of ``motion`` at the IMU epochs from ``start = (lat, lon, h)`` [rad, m],
+    integrated chunk by chunk; the plan's segments snapped to IMU epochs."""
     dt = 1.0 / imu_hz
     N = int(np.floor(duration_s * imu_hz + 1e-9)) + 1
     t = np.arange(N) / imu_hz
@@ -320,7 +339,7 @@ def reference_flight(
     out |= {name: np.empty((N, 3)) for name in ("v_n", "dv", "dtheta", "f_b", "omega_ib_b")}
     out["q_nb"] = np.empty((N, 4))
     order = ("lat", "lon", "h", "v_n", "q_nb", "dv", "dtheta", "f_b", "omega_ib_b")
-    pos = (float(np.deg2rad(lat0_deg)), float(np.deg2rad(lon0_deg)), float(h0_m))
+    pos = start
     for k0 in range(0, N, _CHUNK):
         sl = slice(k0, min(N, k0 + _CHUNK))
         for name, value in zip(order, _integrate_chunk(motion, t[sl], dt, pos), strict=True):
@@ -337,6 +356,6 @@ def reference_flight(
             float(np.round(a * imu_hz) / imu_hz),
             min(float(np.round(b * imu_hz) / imu_hz), t_last),
         )
-        for name, a, b in plan.segments
+        for name, a, b in plan_segments
     ]
     return Trajectory(t=t, segments=segments, imu_hz=imu_hz, **out)
