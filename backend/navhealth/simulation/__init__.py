@@ -11,6 +11,11 @@ Pure numpy/scipy. The public API:
   with GNSS timing and geometry that need not match the filter's: any GNSS/IMU rate ratio,
   ``gnss_phase_s``, ``gnss_jitter_s``, ``gnss_latency_s`` (declared or not) and ``lever_arm_m``
   (``gnss_timing``; the true state between IMU samples and the antenna in ``sampling``);
+* :func:`profile_flight`, :data:`PROFILES` — the manoeuvring flight, a transport, a fast jet
+  and a helicopter (``flight_profiles``);
+* :class:`GnssCorrelated` — Gauss-Markov GNSS errors and multipath jumps (``gnss_errors``);
+* :class:`ImuMismatch`, :data:`MISMATCH_LEVELS` — true IMU errors from another model than the
+  filter's (``imu_mismatch``);
 * :func:`simulate_fleet`, :class:`FleetPlan`, :class:`Ageing`, :func:`demo_fleet_plan` —
   N tails x M flights with ageing sensors and scheduled faults (``fleet``).
 
@@ -33,6 +38,13 @@ from navhealth.simulation.fleet import (
     simulate_fleet,
 )
 from navhealth.simulation.flight import simulate_flight
+from navhealth.simulation.flight_profiles import PROFILES, profile_flight
+from navhealth.simulation.gnss_errors import (
+    GnssCorrelated,
+    parse_gnss_correlated,
+    parse_gnss_multipath,
+)
+from navhealth.simulation.imu_mismatch import MISMATCH_LEVELS, ImuMismatch, parse_imu_mismatch
 from navhealth.simulation.trajectory import Trajectory, reference_flight
 
 __all__ = [
@@ -40,12 +52,20 @@ __all__ = [
     "FAULT_SENSORS",
     "Ageing",
     "FaultSpec",
+    "GnssCorrelated",
+    "ImuMismatch",
+    "MISMATCH_LEVELS",
+    "PROFILES",
     "FleetFlight",
     "FleetPlan",
     "Trajectory",
     "demo_fleet_plan",
     "gauss_markov",
     "parse_fault",
+    "parse_gnss_correlated",
+    "parse_gnss_multipath",
+    "parse_imu_mismatch",
+    "profile_flight",
     "reference_flight",
     "resolve_magnitude",
     "simulate_fleet",

@@ -25,6 +25,14 @@ the error of increment ``k`` as a mean rate over its interval,
 the scale-factor contribution ``s_i * (true rate)``. On a ``stuck`` sample the error is
 ``(y_k - u_k) / dt`` whole (the frozen value carries the white noise of the sample it repeats).
 
+With ``imu_mismatch`` the truth departs from that model: the Gauss-Markov bias takes
+``sigma_factor * sigma`` and ``tau_factor * tau``, and a bias random walk, extra scale
+factors, axis misalignment / non-orthogonality and optionally gyro g-sensitivity are added
+(:mod:`navhealth.simulation.imu_mismatch`); the truth errors include them. With
+``gnss_correlated`` Gauss-Markov position and velocity errors and multipath jumps are added to
+the GNSS white noise below (:mod:`navhealth.simulation.gnss_errors`); the fixes' sigmas stay
+the model's, as a receiver's do.
+
 GNSS timing and geometry: fix ``j`` is valid at ``t_j = gnss_phase_s + j / gnss_hz + e_j``
 with ``e_j ~ N(0, gnss_jitter_s)`` (independent per fix; the receiver knows its ``t_j``), and
 is stamped ``t_j + gnss_latency_s`` (the manifest declares ``gnss.latency_s`` when
@@ -56,10 +64,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from navhealth.flightlog.log import AirData, FlightLog, GnssData, ImuData, Initial, Manifest, Truth
-from navhealth.kinematics.earth import radii
+from navhealth.flightlog.log import FlightLog, ImuData, Initial, Manifest, Truth
 from navhealth.kinematics.rotations import quat_to_euler
 from navhealth.sensor_model import SENSORS, SensorModel, default_model
+from navhealth.simulation.aiding import aiding
 from navhealth.simulation.errors import gauss_markov, white_increments
 from navhealth.simulation.faults import (
     FaultSpec,
@@ -68,11 +76,11 @@ from navhealth.simulation.faults import (
     interval_integral,
     parse_fault,
     resolve_magnitude,
-    sampled_offset,
     stuck_mask,
 )
-from navhealth.simulation.gnss_timing import Timing, check_timing, fix_times, state_on_samples
-from navhealth.simulation.sampling import antenna, state_at
+from navhealth.simulation.gnss_errors import GnssCorrelated
+from navhealth.simulation.gnss_timing import check_timing, fix_times
+from navhealth.simulation.imu_mismatch import ImuMismatch, mismatch_increments, parse_imu_mismatch
 
 if TYPE_CHECKING:
     from navhealth.simulation.trajectory import Trajectory
@@ -93,6 +101,8 @@ def simulate_flight(
     trajectory: Trajectory | None = None,
     *,
     duration_s: float = 3600.0,
+    profile: str = "manoeuvring",
+    airborne: bool = False,
     seed: int = 0,
     imu_hz: float = 100.0,
     gnss_hz: float = 10.0,
@@ -109,6 +119,8 @@ def simulate_flight(
     gnss_latency_s: float = 0.0,
     gnss_latency_declared: bool = True,
     lever_arm_m: Sequence[float] = (0.0, 0.0, 0.0),
+    gnss_correlated: GnssCorrelated | None = None,
+    imu_mismatch: ImuMismatch | str | None = None,
     tail: str = "SIM-0001",
     flight_id: str | None = None,
     start_utc: str = "2026-12-01T08:00:00Z",
@@ -121,10 +133,16 @@ def simulate_flight(
     Parameters
     ----------
     trajectory : Trajectory, optional
-        The true flight; by default ``reference_flight(duration_s, imu_hz=imu_hz, seed=seed)``
-        (the 1 h maneuvering profile). Its sample rate must equal ``imu_hz``.
+        The true flight; by default ``profile_flight(profile, duration_s, imu_hz=imu_hz,
+        seed=seed, airborne=airborne)`` (for the default profile ``reference_flight``, the 1 h
+        maneuvering flight). Its sample rate must equal ``imu_hz``.
     duration_s : float
         Length of the default trajectory [s]; ignored when ``trajectory`` is given.
+    profile : str
+        Flight profile of the default trajectory: ``manoeuvring`` (default), ``transport``,
+        ``fast-jet`` or ``helicopter`` (:mod:`navhealth.simulation.flight_profiles`).
+    airborne : bool
+        The default trajectory starts in cruise (not for ``manoeuvring``).
     seed : int
         Non-negative seed of every random draw (trajectory, errors, faults).
     imu_hz, gnss_hz : float
@@ -164,6 +182,14 @@ def simulate_flight(
     lever_arm_m : sequence of 3 float
         GNSS antenna position relative to the IMU in body FRD [m] (written into the manifest's
         ``gnss.lever_arm_m``), each within ±100 m.
+    gnss_correlated : GnssCorrelated, optional
+        Time-correlated GNSS errors (Gauss-Markov position/velocity, multipath jumps) added to
+        the white noise; the fixes' sigmas stay the model's
+        (:mod:`navhealth.simulation.gnss_errors`). None: white only, as before.
+    imu_mismatch : ImuMismatch or str, optional
+        True IMU errors from a different model than ``true_model`` (a level name such as
+        ``"moderate"`` or ``"strong+g"``, :mod:`navhealth.simulation.imu_mismatch`). None or
+        ``"none"``: exactly ``true_model``, as before.
     tail, flight_id, start_utc, imu_serial, gnss_serial, aircraft_type : str
         Manifest fields; ``flight_id`` defaults to ``f"{tail}-{seed:04d}"``.
 
@@ -195,9 +221,11 @@ def simulate_flight(
             raise ValueError(f"faults must be FaultSpec or str, got {type(f).__name__}")
 
     if trajectory is None:
-        from navhealth.simulation.trajectory import reference_flight
+        from navhealth.simulation.flight_profiles import profile_flight
 
-        trajectory = reference_flight(duration_s, imu_hz=imu_hz, seed=seed)
+        trajectory = profile_flight(
+            profile, duration_s, imu_hz=imu_hz, seed=seed, airborne=airborne
+        )
     t = np.asarray(trajectory.t, float)
     n = t.size
     if n < 2:
@@ -213,8 +241,12 @@ def simulate_flight(
     for f in specs:
         by_sensor.setdefault(f.sensor, []).append(f)
 
-    dv, dth, acc_err, gyr_err = _imu(trajectory, t, dt, model, by_sensor, seed, ideal)
-    gnss, baro = _aiding(
+    if isinstance(imu_mismatch, str):
+        imu_mismatch = parse_imu_mismatch(imu_mismatch)
+    if imu_mismatch is not None and imu_mismatch == parse_imu_mismatch("none"):
+        imu_mismatch = None
+    dv, dth, acc_err, gyr_err = _imu(trajectory, t, dt, model, by_sensor, seed, ideal, imu_mismatch)
+    gnss, baro = aiding(
         trajectory,
         fix_times(t, imu_hz, gnss_hz, timing, _stream(seed, _UNIT_GNSS, _PART_JITTER)),
         timing,
@@ -227,6 +259,7 @@ def simulate_flight(
         gnss_outlier_rate,
         gnss_outlier_size_sigma,
         with_baro,
+        gnss_correlated,
     )
     euler0 = np.degrees(quat_to_euler(np.asarray(trajectory.q_nb[0], float)))
     v0 = np.asarray(trajectory.v_n[0], float)
@@ -299,6 +332,7 @@ def _imu(
     by_sensor: dict[str, list[FaultSpec]],
     seed: int,
     ideal: bool,
+    mismatch: ImuMismatch | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Measured increments and the true non-white error rates, per axis."""
     n = t.size
@@ -308,6 +342,12 @@ def _imu(
         raise ValueError(f"trajectory dv/dtheta must be ({n}, 3) each, got {ideal_inc.shape}")
     meas = np.empty((n, 6))
     err = np.empty((n, 6))
+    gm_sigma, gm_tau = 1.0, 1.0  # truth / model factors (the mismatch's)
+    extra = None
+    if mismatch is not None and not ideal:
+        gm_sigma, gm_tau = mismatch.sigma_factor, mismatch.tau_factor
+        sig = np.array([model.axis(name).bias_sigma for name in SENSORS])
+        extra = mismatch_increments(ideal_inc, dt, sig, mismatch, seed)
     for i, name in enumerate(SENSORS):
         ax = model.axis(name)
         u = ideal_inc[:, i]
@@ -327,7 +367,7 @@ def _imu(
                 tau_events.append((k0, mag))
                 if np.isfinite(f.end_s):
                     k1 = int(np.searchsorted(t_mid, f.end_s, "left"))
-                    tau_events.append((k1, float(ax.tau_s)))
+                    tau_events.append((k1, float(ax.tau_s) * gm_tau))
         if not ideal:
             s = ax.scale_factor_sigma or 0.0
             sf = s * _stream(seed, i, _SF).standard_normal() if s > 0 else 0.0
@@ -335,10 +375,17 @@ def _imu(
             b0 = b0s * _stream(seed, i, _TURN_ON).standard_normal() if b0s > 0 else 0.0
             tau_events.sort(key=lambda e: e[0])
             mu = gauss_markov(
-                n, dt, ax.bias_sigma, ax.tau_s, _stream(seed, i, _GM), tau_from=tau_events
+                n,
+                dt,
+                ax.bias_sigma * gm_sigma,
+                ax.tau_s * gm_tau,
+                _stream(seed, i, _GM),
+                tau_from=tau_events,
             )
             white = white_increments(n, dt, ax.noise_density, _stream(seed, i, _WHITE)) * mult
             y += sf * u + (b0 + mu) * dt + white
+            if extra is not None:
+                y += extra[:, i]
         for f in faults:
             if f.kind == "stuck":
                 frozen = stuck_mask(f, t_mid)
@@ -347,108 +394,3 @@ def _imu(
         meas[:, i] = y
         err[:, i] = (y - u - white) / dt
     return meas[:, :3], meas[:, 3:], err[:, :3], err[:, 3:]
-
-
-def _aiding(
-    traj: Any,
-    fixes: tuple[np.ndarray, np.ndarray | None],
-    timing: Timing,
-    model: SensorModel,
-    by_sensor: dict[str, list[FaultSpec]],
-    specs: list[FaultSpec],
-    seed: int,
-    ideal: bool,
-    outages: list[tuple[float, float]],
-    outlier_rate: float,
-    outlier_size: float,
-    with_baro: bool,
-) -> tuple[GnssData, AirData | None]:
-    """GNSS fixes and baro altitude at the times of validity ``fixes = (t, IMU index or None)``."""
-    tg, idx = fixes
-    m = tg.size
-    if idx is not None:  # on IMU samples: the trajectory's own values
-        lat = np.asarray(traj.lat, float)[idx]
-        lon = np.asarray(traj.lon, float)[idx]
-        h = np.asarray(traj.h, float)[idx]
-        v = np.asarray(traj.v_n, float)[idx]
-    else:
-        st = state_at(traj, tg)
-        lat, lon, h, v = st.lat, st.lon, st.h, st.v_n
-    h_imu = h  # the baro senses the IMU's height (its own lever arm is not modelled)
-    if any(timing.lever):
-        st = state_at(traj, tg) if idx is None else state_on_samples(traj, idx)
-        ant, v = antenna(st, timing.lever)
-        lat, lon, h = ant[:, 0], ant[:, 1], ant[:, 2]
-    sig_p = np.asarray(model.gnss.pos_sigma_m, float)
-    sig_v = np.asarray(model.gnss.vel_sigma_mps, float)
-    fault_rng = {id(f): _stream(seed, _UNIT_FAULT + j, 0) for j, f in enumerate(specs)}
-
-    def noisy(sensor: str, sigma: np.ndarray, unit: int, part: int) -> np.ndarray:
-        """NED error: white noise (x noise faults) + outliers + step/ramp/spikes."""
-        e = np.zeros((m, sigma.size))
-        mult = np.ones(m)
-        faults = by_sensor.get(sensor, [])
-        for f in faults:
-            if f.kind == "noise":
-                mult[active_mask(f, tg)] *= float(resolve_magnitude(f, model)[0])
-        if not ideal:
-            e += sigma * _stream(seed, unit, part).standard_normal((m, sigma.size)) * mult[:, None]
-        for f in faults:
-            mag = resolve_magnitude(f, model)
-            if f.kind in ("step", "ramp"):
-                e += sampled_offset(f, mag, tg)
-            elif f.kind == "spikes":
-                on = active_mask(f, tg)
-                signs = fault_rng[id(f)].choice([-1.0, 1.0], size=(m, sigma.size))
-                e[on] += signs[on] * mag
-        return e
-
-    dp = noisy("gnss_pos", sig_p, _UNIT_GNSS, 0)
-    dvn = noisy("gnss_vel", sig_v, _UNIT_GNSS, 1)
-    if not ideal and outlier_rate > 0:
-        rng = _stream(seed, _UNIT_GNSS, 2)
-        bad = rng.random(m) < outlier_rate
-        signs = rng.choice([-1.0, 1.0], size=(m, 6))
-        dp[bad] += outlier_size * sig_p * signs[bad, :3]
-        dvn[bad] += outlier_size * sig_v * signs[bad, 3:]
-    R_M, R_N = radii(lat)
-    pos = np.column_stack(
-        [
-            lat + dp[:, 0] / (R_M + h),  # dlat = dn / (R_M + h)
-            lon + dp[:, 1] / ((R_N + h) * np.cos(lat)),  # dlon = de / ((R_N + h) cos lat)
-            h - dp[:, 2],  # alt = h - dd
-        ]
-    )
-    vel = v + dvn
-    for f in by_sensor.get("gnss_pos", []):
-        if f.kind == "stuck":
-            pos = hold_frozen(pos, stuck_mask(f, tg))
-    for f in by_sensor.get("gnss_vel", []):
-        if f.kind == "stuck":
-            vel = hold_frozen(vel, stuck_mask(f, tg))
-    keep = np.ones(m, bool)
-    for a, b in outages:
-        keep &= ~((tg >= a) & (tg < b))
-    gnss = GnssData(
-        t=tg[keep] + timing.latency,
-        lat_deg=np.degrees(pos[keep, 0]),
-        lon_deg=np.degrees(pos[keep, 1]),
-        alt_m=pos[keep, 2],
-        v_n=vel[keep],
-        sigma_pos=np.tile(sig_p, (int(keep.sum()), 1)),
-        sigma_vel=np.tile(sig_v, (int(keep.sum()), 1)),
-    )
-    if not with_baro or model.baro is None:
-        if by_sensor.get("baro"):
-            raise ValueError(
-                "baro faults given but the flight has no baro (with_baro / model.baro)"
-            )
-        return gnss, None
-    alt = h_imu.copy()
-    if not ideal:
-        alt += model.baro.bias_sigma_m * _stream(seed, _UNIT_BARO, 0).standard_normal()
-    alt += noisy("baro", np.array([model.baro.noise_m]), _UNIT_BARO, 1)[:, 0]
-    for f in by_sensor.get("baro", []):
-        if f.kind == "stuck":
-            alt = hold_frozen(alt, stuck_mask(f, tg))
-    return gnss, AirData(t=tg.copy(), baro_alt_m=alt)
