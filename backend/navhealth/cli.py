@@ -58,15 +58,32 @@ def _lever_arm(text: str) -> tuple[float, ...]:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from navhealth.flightlog import write_flightlog
-    from navhealth.simulation import parse_fault, simulate_flight
+    from navhealth.simulation import (
+        parse_fault,
+        parse_gnss_correlated,
+        parse_gnss_multipath,
+        parse_imu_mismatch,
+        simulate_flight,
+    )
 
     try:
         faults = [parse_fault(f) for f in args.fault]
         true_model = _load_model(args.true_model) if args.true_model else None
+        correlated = parse_gnss_correlated(args.gnss_correlated) if args.gnss_correlated else None
+        if args.gnss_multipath:
+            correlated = parse_gnss_multipath(args.gnss_multipath, correlated)
+        mismatch = parse_imu_mismatch(args.imu_mismatch)
         t0 = time.perf_counter()
-        _progress(f"simulating {args.duration:.0f} s at {args.imu_hz:g} Hz IMU ...")
+        _progress(
+            f"simulating {args.duration:.0f} s of the {args.profile} profile at "
+            f"{args.imu_hz:g} Hz IMU ..."
+        )
         log = simulate_flight(
             duration_s=args.duration,
+            profile=args.profile,
+            airborne=args.airborne,
+            gnss_correlated=correlated,
+            imu_mismatch=mismatch,
             seed=args.seed,
             imu_hz=args.imu_hz,
             gnss_hz=args.gnss_hz,
@@ -440,10 +457,46 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser(
         "simulate",
         help="simulate a flight log (format v1)",
-        description="Simulate a maneuvering flight and write a v1 flight log.",
+        description="Simulate a flight (manoeuvring, transport, fast jet or helicopter) and "
+        "write a v1 flight log.",
     )
     s.add_argument("out", metavar="OUT.zip", help="output flight log")
-    s.add_argument("--duration", type=float, default=3600.0, help="seconds (600 to 36000)")
+    s.add_argument(
+        "--duration",
+        type=float,
+        default=3600.0,
+        help="seconds (600 to 36000; airborne 60 to 36000)",
+    )
+    s.add_argument(
+        "--profile",
+        default="manoeuvring",
+        choices=["manoeuvring", "transport", "fast-jet", "helicopter"],
+        help="flight profile (default manoeuvring; docs/simulation.md)",
+    )
+    s.add_argument(
+        "--airborne",
+        action="store_true",
+        help="start in cruise, no ground phases (not for manoeuvring)",
+    )
+    s.add_argument(
+        "--gnss-correlated",
+        metavar="SIGMA_M:TAU_S[:SIGMA_MPS[:TAU_V_S]]",
+        help="Gauss-Markov GNSS position (and velocity) errors on top of the white noise; "
+        "sigma one number or N,E,D; velocity default SIGMA_M/TAU_S with TAU_S",
+    )
+    s.add_argument(
+        "--gnss-multipath",
+        metavar="RATE_PER_H:SIGMA_M[:MEAN_S]",
+        help="multipath jumps: held position offsets ~N(0, SIGMA_M) per axis, Poisson at "
+        "RATE_PER_H, exponential durations of mean MEAN_S (default 30)",
+    )
+    s.add_argument(
+        "--imu-mismatch",
+        default="none",
+        metavar="LEVEL",
+        help="true IMU errors from another model than the true model's: none (default), "
+        "moderate, strong, with optional +g (gyro g-sensitivity 1 deg/h/g)",
+    )
     s.add_argument("--seed", type=int, default=0, help="random seed (trajectory and errors)")
     s.add_argument("--imu-hz", type=float, default=100.0, help="IMU rate [Hz]")
     s.add_argument("--gnss-hz", type=float, default=10.0, help="GNSS rate [Hz], up to the IMU rate")

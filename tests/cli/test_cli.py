@@ -75,6 +75,26 @@ def test_simulate_timing_and_lever_arm_flags(tmp_path):
     assert r.returncode == 2 and "gnss_phase_s must be in" in r.stderr
 
 
+def test_simulate_profile_correlated_gnss_and_mismatch_flags(tmp_path):
+    out = tmp_path / "jet.zip"
+    r = run("simulate", str(out), "--duration", "120", "--profile", "fast-jet", "--airborne",
+            "--gnss-correlated", "2:60", "--gnss-multipath", "10:3", "--imu-mismatch",
+            "strong+g", "--truth")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "fast-jet profile" in r.stderr and "12001 IMU / 1201 GNSS rows" in r.stdout
+    with zipfile.ZipFile(out) as z:
+        ini = json.loads(z.read("manifest.json"))["initial"]
+    assert abs((ini["vn"] ** 2 + ini["ve"] ** 2) ** 0.5 - 190.0) < 1e-6  # airborne at 190 m/s
+    for flags, msg in (
+        (["--profile", "glider"], "invalid choice"),
+        (["--profile", "transport", "--duration", "120"], "duration_s must be in"),
+        (["--gnss-correlated", "2"], "--gnss-correlated must be"),
+        (["--imu-mismatch", "wild"], "--imu-mismatch must be one of"),
+    ):
+        r = run("simulate", str(tmp_path / "x.zip"), "--duration", "600", *flags)
+        assert r.returncode == 2 and msg in r.stderr, (flags, r.stderr)
+
+
 def test_analyze_writes_report_trajectory_and_plots(flight, tmp_path):
     js, tr, plots = tmp_path / "r.json", tmp_path / "t.csv", tmp_path / "figs"
     r = run("analyze", str(flight), "--json", str(js), "--trajectory", str(tr),
