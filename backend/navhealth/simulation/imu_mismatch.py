@@ -22,12 +22,16 @@ By default the simulator draws the IMU errors from exactly the model the filter 
 Named levels (:data:`MISMATCH_LEVELS`; ``+g`` adds g-sensitivity of 1 deg/h/g):
 
 =========  =====  =====  ===========  ======  ===========
-level      sigma  tau    RW / sqrt h  SF ppm  M mrad
+level      sigma  tau    RW / sqrt h  SF ppm  M urad
 =========  =====  =====  ===========  ======  ===========
 none       x1     x1     0            0       0
-moderate   x1     x0.5   0.5 sigma    100     0.1
-strong     x2     x2     1 sigma      300     0.5
+moderate   x1     x0.5   0.5 sigma    20      20
+strong     x2     x2     1 sigma      100     100
 =========  =====  =====  ===========  ======  ===========
+
+Scale factor and misalignment are absolute (they multiply the motion, not the bias): at the
+fast jet's 135 deg/s rolls 20 ppm is 10 deg/h of gyro error for the roll's 5 s, against the
+mid-grade model's 0.1 deg/h bias.
 
 Random draws come from their own streams (keys ``(seed, 30 + axis, part)``), so a flight with
 and without a mismatch shares every other draw.
@@ -80,8 +84,8 @@ class ImuMismatch:
 #: the named levels of ``--imu-mismatch``
 MISMATCH_LEVELS = {
     "none": ImuMismatch("none"),
-    "moderate": ImuMismatch("moderate", 1.0, 0.5, 0.5, 100.0, 1e-4),
-    "strong": ImuMismatch("strong", 2.0, 2.0, 1.0, 300.0, 5e-4),
+    "moderate": ImuMismatch("moderate", 1.0, 0.5, 0.5, 20.0, 2e-5),
+    "strong": ImuMismatch("strong", 2.0, 2.0, 1.0, 100.0, 1e-4),
 }
 
 
