@@ -213,7 +213,8 @@ def test_closed_loop_smoother_equals_generic_mbf(timing):
     sm = smooth(rec)
     scale = np.sqrt(rec.P_diag)
     np.testing.assert_allclose(sm.d / scale, ref.d / scale, atol=1e-9)
-    np.testing.assert_allclose(sm.dP_diag / rec.P_diag, ref.dP_diag / rec.P_diag, atol=1e-9)
+    # diag Delta P is stored in float32: one rounding, 2^-23 relative at most
+    np.testing.assert_allclose(sm.dP_diag / rec.P_diag, ref.dP_diag / rec.P_diag, atol=2**-23)
 
 
 def test_checkpoint_interval_does_not_change_the_smoother():
@@ -223,7 +224,8 @@ def test_checkpoint_interval_does_not_change_the_smoother():
     a = smooth(run_forward(log, model, FilterOptions(checkpoint=1)))
     b = smooth(run_forward(log, model, FilterOptions(checkpoint=37)))
     np.testing.assert_allclose(a.d, b.d, rtol=1e-12, atol=1e-300)
-    np.testing.assert_allclose(a.dP_diag, b.dP_diag, rtol=1e-12, atol=1e-300)
+    # float32 storage: values within 1e-12 may still round to neighbouring floats
+    np.testing.assert_allclose(a.dP_diag, b.dP_diag, rtol=2**-23, atol=1e-300)
 
 
 def test_huber_weighting_parries_gnss_outliers():

@@ -136,7 +136,7 @@ def test_fix_between_imu_samples_equals_oracle_grid(traj):
     _close(rec.lin, oracle.lin)
     a, b = smooth(rec), smooth(oracle)
     _close(a.d, b.d)
-    _close(a.dP_diag, b.dP_diag)
+    _close(a.dP_diag, b.dP_diag, rel=2**-23)  # stored in float32
 
 
 def test_split_mechanization_keeps_closure(traj):

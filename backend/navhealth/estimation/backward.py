@@ -79,14 +79,16 @@ class ErrorLagCovariance:
 class SmoothedFlight:
     """Smoother output per epoch (axis 0) and state (axis 1).
 
-    Stored: ``d``, ``diag Delta P`` and the triads' 3x3 blocks (float32); everything else is
-    derived on first use from them and the record, so a 10 h flight's result stays small.
+    Stored: ``d`` (float64), ``diag Delta P`` (float32) and, when asked for, the triads' 3x3
+    blocks of Delta P (float32); everything else is derived on first use from them and the
+    record, so a 10 h flight's result stays small.
     """
 
     t: FloatArray  #: (E,) epoch times
     d: FloatArray  #: (E, n) x_{i|i} - x_{i|E}
-    dP_diag: FloatArray  #: (E, n) diag of Delta P = P Lambda P
-    blocks: dict[str, NDArray[np.float32]]  #: triad name -> (E, 3, 3) block of Delta P
+    dP_diag: NDArray[np.float32]  #: (E, n) diag of Delta P = P Lambda P
+    #: triad name -> (E, 3, 3) block of Delta P (``smooth(..., triad_blocks=True)``; else empty)
+    blocks: dict[str, NDArray[np.float32]]
     record: ForwardRecord = field(repr=False)
     eps_t: float = EPS_T
     #: sampled smoothing-error lag covariance (see :class:`ErrorLagCovariance`), or None
@@ -107,7 +109,7 @@ class SmoothedFlight:
     def beta_s(self) -> FloatArray:
         """(E, n) beta_S = d^2 / Delta P_kk where testable, NaN elsewhere."""
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(self.testable, self.d**2 / self.dP_diag, np.nan)
+            return np.where(self.testable, self.d**2 / self.dP_diag.astype(np.float64), np.nan)
 
     @cached_property
     def nav(self) -> FloatArray:
@@ -137,6 +139,7 @@ def smooth(
     eps_t: float = EPS_T,
     error_lag_states: Sequence[int] | None = None,
     error_lag_max_s: float | None = None,
+    triad_blocks: bool = False,
 ) -> SmoothedFlight:
     """Smooth a forward record backward in time.
 
@@ -152,6 +155,10 @@ def smooth(
         :class:`ErrorLagCovariance`); None: none.
     error_lag_max_s : float, optional
         Longest lag sampled; default a tenth of the flight (the identification's lag cap).
+    triad_blocks : bool
+        Also keep the 3x3 blocks of Delta P of every sensor triad (``blocks``; 36 floats per
+        epoch and triad, 52 MB for a 10 h flight at 21 states). No part of the cycle uses
+        them, so by default ``blocks`` is empty.
 
     Returns
     -------
@@ -162,8 +169,13 @@ def smooth(
     E, n = record.x.shape
     triads = record.layout.triads
     block_start = np.array(list(triads.values()), dtype=np.int64)
+    if not triad_blocks:
+        triads = {}
+        block_start = np.zeros(0, dtype=np.int64)
     dx = np.zeros((E, n))
-    dP = np.zeros((E, n))
+    # diag Delta P is stored in float32 (as the record's P_diag; 30 MB per 10 h at 21 states);
+    # the kernel accumulates in float64 and rounds once on the store
+    dP = np.zeros((E, n), dtype=np.float32)
     blocks = np.zeros((E, len(block_start), 3, 3), dtype=np.float32)
     states = np.asarray(error_lag_states if error_lag_states is not None else [], np.int64)
     if states.size and (states.min() < 0 or states.max() >= n):

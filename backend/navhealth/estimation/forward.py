@@ -78,7 +78,10 @@ class FilterOptions:
     baro : bool or None
         Use baro altitude with a baro-bias state; None means "when the log has air data".
     checkpoint : int
-        Epochs between stored covariance checkpoints.
+        Epochs between stored covariance checkpoints (the smoother recomputes each segment
+        from its checkpoint, exactly whatever the interval; 200 keeps a 10 h, 21-state
+        flight's checkpoints at 6 MB instead of 25 MB at 50, with the smoother's segment
+        buffers under 1 MB).
     gnss_sigma_floor : bool
         Use the sensor model's GNSS sigmas as a floor under the log's per-fix sigmas (real
         receivers report RTK-level sigmas that ignore lever-arm, timing and multipath errors).
@@ -95,7 +98,7 @@ class FilterOptions:
     adaptive_trigger: float | None = None
     scale_factors: bool = False
     baro: bool | None = False
-    checkpoint: int = 50
+    checkpoint: int = 200
     sigma_pos0_m: float = 3.0
     sigma_vel0_mps: float = 0.1
     sigma_att0_rad: tuple[float, float, float] = (1e-3, 1e-3, 5e-3)
@@ -137,7 +140,7 @@ class ForwardRecord:
     lin: FloatArray  #: (E, 24) linearisation of the step into epoch i
     x: NDArray[np.float32]  #: (E, n) x_{i|i} before the reset
     nav: FloatArray  #: (E, 10) corrected navigation state [lat, lon, h, v_n, q_nb]
-    est: FloatArray  #: (E, n - 9) running sensor-error estimates after feedback
+    est: NDArray[np.float32]  #: (E, n - 9) running sensor-error estimates after feedback
     P_diag: NDArray[np.float32]  #: (E, n) diag P_{i|i}
     P_prior_diag: NDArray[np.float32]  #: (E, n) diag P_{i|i-1}
     lever_n: FloatArray  #: (E, 6) [C_nb l, C_nb (omega_nb_b x l)] at the measurement
@@ -330,9 +333,10 @@ def run_forward(
         return np.zeros(shape, dtype=np.float32)
 
     # Exact replay by the smoother needs lin, nu, r_eff, s_a, used, lever_n, the checkpoints
-    # (float64); what is only reported or tested (x, variances, weights, beta) is float32.
+    # (float64); what is only reported or tested (x, variances, weights, beta, the running
+    # sensor-error estimates, which the kernel carries in float64) is float32.
     rec: dict[str, Any] = dict(
-        lin=zeros(E, K.LIN_SIZE), x=zeros32(E, n), nav=zeros(E, 10), est=zeros(E, n - 9),
+        lin=zeros(E, K.LIN_SIZE), x=zeros32(E, n), nav=zeros(E, 10), est=zeros32(E, n - 9),
         P_diag=zeros32(E, n), P_prior_diag=zeros32(E, n), lever_n=zeros(E, 6), nu=zeros(E, m),
         r_nom=zeros32(E, m), r_eff=zeros(E, m), weight=zeros32(E, m), s_a=zeros(E, m),
         alpha=zeros32(E, m), beta=zeros32(E, m), used=np.zeros((E, m), dtype=np.int8),

@@ -61,9 +61,9 @@ def profile_flight(
     profile : str
         One of :data:`PROFILES`.
     duration_s : float
-        Flight duration [s]: 600 to 36000 from the ground (the manoeuvring flight; the
-        transport and the fast jet need a little longer at their shortest, and say so), 60 to
-        36000 airborne.
+        Flight duration [s]: 600 to 36000 from the ground (the transport from 1040: its climb,
+        acceleration to 230 m/s and descent need it; a shorter request says so), 60 to 36000
+        airborne.
     imu_hz : float
         IMU rate [Hz], 10 to 2000; the helicopter's vibration (up to 21.7 Hz) needs at least
         50 Hz.
