@@ -71,14 +71,15 @@ class GnssCorrelated:
         s = _triple(sigma_m, "sigma")
         if not (np.isfinite(tau_s) and tau_s > 0):
             raise ValueError(f"the correlation time must be > 0 [s], got {tau_s!r}")
-        return cls(s, float(tau_s), tuple(x / float(tau_s) for x in s), float(tau_s))  # type: ignore[arg-type]
+        t = float(tau_s)
+        return cls(s, t, (s[0] / t, s[1] / t, s[2] / t), t)
 
 
 def _triple(x: float | tuple[float, ...], what: str) -> tuple[float, float, float]:
-    v = (float(x),) * 3 if np.isscalar(x) else tuple(float(a) for a in x)  # type: ignore[union-attr]
+    v = (float(x),) * 3 if isinstance(x, (int, float)) else tuple(float(a) for a in x)
     if len(v) != 3:
         raise ValueError(f"{what} must be one number or N,E,D; got {x!r}")
-    return v  # type: ignore[return-value]
+    return (v[0], v[1], v[2])
 
 
 def _numbers(text: str, what: str) -> tuple[float, ...]:
