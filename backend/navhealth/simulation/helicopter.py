@@ -69,7 +69,7 @@ class _HeliCruise(_Cruise):
             v_back = self.V
             self._speed(0.0)
             t_turn = min(hold, 10.0)
-            self.p.r.ramp(self.t, 0.5 * t_turn, pedal / (0.5 * t_turn) / 1.0)
+            self.p.r.ramp(self.t, 0.5 * t_turn, pedal / (0.5 * t_turn))
             self.p.r.ramp(self.t + 0.5 * t_turn, 0.5 * t_turn, 0.0)
             self.psi += pedal  # the two ramps turn by r T/2 each
             self._advance("hover", hold, 0.0, self.psi)
