@@ -146,8 +146,10 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
     from navhealth.fleet.endpoints import router as fleet_router
     from navhealth.fleet.identify_endpoints import router as identify_router
     from navhealth.flights.endpoints import router as flights_router
+    from navhealth.flights.job_events import router as job_events_router
 
     app.include_router(accounts_router)
+    app.include_router(job_events_router)  # before flights: /jobs/events ahead of /jobs/{id}
     app.include_router(flights_router)
     app.include_router(fleet_router)
     app.include_router(identify_router)

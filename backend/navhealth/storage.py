@@ -149,8 +149,14 @@ class RawStore:
         return n_tmp, n_raw
 
     def files(self) -> list[Path]:
-        """Every file under the store, stored or temporary (tests use it)."""
-        return sorted(p for p in self.root.rglob("*") if p.is_file()) if self.root.exists() else []
+        """Every file of the store, stored (``raw/``) or temporary (``tmp/``); tests use it.
+
+        Other things under the data dir (the upload history of rejected files) are not the
+        store's.
+        """
+        return sorted(
+            p for d in (self.raw, self.tmp) if d.exists() for p in d.rglob("*") if p.is_file()
+        )
 
 
 class _TempWriter:

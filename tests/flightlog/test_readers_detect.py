@@ -48,3 +48,13 @@ def test_unknown_content(tmp_path):
         read_any(p)
     msg = info.value.problems[0].message
     assert "px4.ulog" in msg and "ardupilot.dataflash" in msg and "kf-gins.text" in msg
+
+
+@pytest.mark.parametrize("as_bytes", [False, True])
+def test_empty_file_is_said_to_be_empty(tmp_path, as_bytes):
+    p = tmp_path / "flight.zip"
+    p.write_bytes(b"")
+    with pytest.raises(FlightLogError) as info:
+        read_any(b"" if as_bytes else p)
+    assert [q.message for q in info.value.problems] == ["empty file (0 bytes)"]
+    assert detect_format(p) is None

@@ -98,6 +98,11 @@ def read_any(
         When the format is not recognised or the log is invalid (every problem listed).
     """
     path, head = _head(source)
+    if not head:  # no reader's "unrecognised format": there is nothing to recognise
+        raise FlightLogError(
+            [Problem(None, None, None, "empty file (0 bytes)")],
+            str(path) if path is not None else None,
+        )
     data: Path | bytes = path if path is not None else head
     for name, sniff, read in READERS:
         if sniff(head, path):

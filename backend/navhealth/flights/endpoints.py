@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Header, Query, Request, Response
@@ -10,12 +11,15 @@ from starlette.concurrency import run_in_threadpool
 
 from navhealth.accounts import deps
 from navhealth.accounts.service import Principal
-from navhealth.errors import InvalidInput, NotFound
+from navhealth.errors import InvalidInput, NavHealthError, NotFound
 
 from . import service
 from .models import Advisory, AdvisoryAction, Flight, FlightSeries
+from .rejections import record_rejection
 from .schemas import ActionIn, ActionOut, FlightOut, JobOut, UploadOut
-from .upload import receive_upload
+from .upload import clean_file_name, receive_upload
+
+log = logging.getLogger(__name__)
 
 router = APIRouter(prefix="/api/v1", tags=["flights"])
 
@@ -67,7 +71,11 @@ async def upload_flight(
     flight_id: str | None = Query(default=None, description="raw-body uploads only"),
     start_utc: str | None = Query(default=None, description="raw-body uploads only"),
 ) -> UploadOut:
-    """Upload a flight log (multipart ``file`` or a raw ``application/zip`` body)."""
+    """Upload a flight log (multipart ``file`` or a raw ``application/zip`` body).
+
+    A rejection (409, 413, 415, 422) is kept in the organisation's upload history with its
+    reasons (:mod:`navhealth.flights.rejections`), as the dashboard's uploads are.
+    """
     deps.require(principal, "upload")
     # end the authentication's transaction: on SQLite it holds the write lock, and the body
     # may take minutes to arrive (issue 16 H2); register_upload starts its own
@@ -75,27 +83,26 @@ async def upload_flight(
     app = request.app
     settings = app.state.settings
     metrics = app.state.metrics
+    file_name: str | None = None
     try:
-        upload, fields = await receive_upload(
+        received = await receive_upload(
             request.headers, request.stream(), app.state.store, settings.max_upload_bytes
         )
-    except Exception:
-        metrics.uploads.labels("rejected").inc()
-        raise
-    if principal.kind == "user":
-        try:
-            deps.check_csrf(
-                request, settings, request.headers.get("x-csrf-token") or fields.get("csrf_token")
-            )
-        except Exception:
-            upload.discard()
-            metrics.uploads.labels("rejected").inc()
-            raise
-    for key, value in (("tail", tail), ("flight_id", flight_id), ("start_utc", start_utc)):
-        if value and key not in fields:
-            fields[key] = value
-    metrics.upload_bytes.inc(upload.size)
-    try:
+        upload, fields, file_name = received
+        if principal.kind == "user":
+            try:
+                deps.check_csrf(
+                    request,
+                    settings,
+                    request.headers.get("x-csrf-token") or fields.get("csrf_token"),
+                )
+            except Exception:
+                upload.discard()
+                raise
+        for key, value in (("tail", tail), ("flight_id", flight_id), ("start_utc", start_utc)):
+            if value and key not in fields:
+                fields[key] = value
+        metrics.upload_bytes.inc(upload.size)
         outcome = await run_in_threadpool(
             service.register_upload,
             session,
@@ -108,7 +115,12 @@ async def upload_flight(
             max_attempts=settings.max_attempts,
             dispatch=app.state.dispatch,
             max_upload_bytes=settings.max_upload_bytes,
+            file_name=file_name,
         )
+    except NavHealthError as exc:
+        metrics.uploads.labels("rejected").inc()
+        remember_rejection(request, principal, exc, file_name=file_name, via="api")
+        raise
     except Exception:
         metrics.uploads.labels("rejected").inc()
         raise
@@ -116,6 +128,28 @@ async def upload_flight(
     if not outcome.created:
         response.status_code = 200
     return UploadOut(flight=outcome.flight.id, job=outcome.job.id, duplicate=not outcome.created)
+
+
+def remember_rejection(
+    request: Request, principal: Principal, exc: NavHealthError, *, file_name: str | None, via: str
+) -> None:
+    """Keep a rejected upload in the organisation's history (never fails the response)."""
+    size = request.headers.get("content-length")
+    try:
+        record_rejection(
+            request.app.state.settings.data_dir,
+            org_id=principal.org_id,
+            by=principal.name,
+            file_name=file_name or clean_file_name(request.headers.get("x-file-name")),
+            size=int(size) if size and size.isdigit() else None,
+            status=exc.status,
+            detail=exc.detail,
+            problems=exc.extra.get("problems") or [],
+            reason=exc.extra.get("reason"),
+            via=via,
+        )
+    except OSError:  # a full or read-only disk loses a history line, not the 4xx answer
+        log.warning("upload rejection of %s not recorded", principal.org_id, exc_info=True)
 
 
 @router.get("/flights/{flight_id}", response_model=FlightOut)

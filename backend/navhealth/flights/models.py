@@ -68,6 +68,8 @@ class Flight(Base):
     #: overall condition of the last analysis: serviceable | degraded | failed
     condition: Mapped[str | None] = mapped_column(String(16))
     uploaded_by: Mapped[str | None] = mapped_column(String(32))
+    #: the uploaded file's own name (multipart filename or ``X-File-Name``), when it had one
+    file_name: Mapped[str | None] = mapped_column(String(255))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     analyzed_at: Mapped[datetime | None]
 

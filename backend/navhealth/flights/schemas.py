@@ -73,6 +73,8 @@ class FlightOut(BaseModel):
     created_at: str | None
     analyzed_at: str | None
     job: str | None = None
+    #: the uploaded file's own name (None: the client sent none, or uploaded before it was kept)
+    file_name: str | None = None
 
     @classmethod
     def of(cls, f: Flight, job: Job | None = None) -> FlightOut:
@@ -96,6 +98,7 @@ class FlightOut(BaseModel):
             created_at=_iso(f.created_at),
             analyzed_at=_iso(f.analyzed_at),
             job=job.id if job else None,
+            file_name=f.file_name,
         )
 
 

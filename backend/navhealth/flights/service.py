@@ -85,6 +85,10 @@ def _parse_explicit_model(spec: str | None) -> dict[str, Any] | None:
         raise InvalidInput(f"form field model: {exc}") from None
 
 
+#: the one problem of an empty upload (the reader's own wording, see flightlog.detect)
+_EMPTY_PROBLEM = {"member": None, "line": None, "column": None, "message": "empty file (0 bytes)"}
+
+
 def register_upload(
     session: Session,
     *,
@@ -97,19 +101,28 @@ def register_upload(
     max_attempts: int,
     dispatch: Dispatch,
     max_upload_bytes: int | None = None,
+    file_name: str | None = None,
 ) -> UploadOutcome:
     """Validate an uploaded temp file, store it, and record flight + job (one transaction).
 
-    The temp file is always consumed: moved into the store or removed. The job is sent
-    with ``dispatch(job_id)`` only after the transaction commits; a rollback removes the file
-    if this upload created it. ``max_upload_bytes`` scales the archive expansion limits
-    (:func:`navhealth.flightlog.limits.for_upload`).
+    ``file_name`` is the file's own name as the client sent it (kept on the flight for the
+    upload history). An empty file is rejected as such (422, ``reason: "empty_file"``), not as
+    an unrecognised format. The temp file is always consumed: moved into the store or removed.
+    The job is sent with ``dispatch(job_id)`` only after the transaction commits; a rollback
+    removes the file if this upload created it. ``max_upload_bytes`` scales the archive
+    expansion limits (:func:`navhealth.flightlog.limits.for_upload`).
     """
     from navhealth.flightlog import DEFAULT_LIMITS, FlightLogError, detect_format, read_any
     from navhealth.flightlog.limits import for_upload
 
     limits = DEFAULT_LIMITS if max_upload_bytes is None else for_upload(max_upload_bytes)
     try:
+        if upload.size == 0:
+            raise InvalidFlightLog(
+                "empty file: 0 bytes received",
+                problems=[_EMPTY_PROBLEM],
+                reason="empty_file",
+            )
         explicit = _parse_explicit_model(fields.get("model"))
         overrides = {k: fields[k] for k in ("tail", "flight_id", "start_utc") if fields.get(k)}
         try:
@@ -199,6 +212,7 @@ def register_upload(
         read_options=overrides,
         explicit_model=explicit,
         uploaded_by=uploaded_by,
+        file_name=file_name,
     )
     session.add(flight)
     try:

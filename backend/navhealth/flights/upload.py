@@ -2,13 +2,17 @@
 
 The file is written to the store's ``tmp/`` while it is hashed; the size limit is enforced
 on the bytes as they arrive (the request's ``Content-Length`` is checked first when given),
-so an oversized upload is cut off early and leaves no file behind.
+so an oversized upload is cut off early and leaves no file behind. The file's own name (the
+multipart part's ``filename``, else ``X-File-Name`` or ``Content-Disposition`` of a raw body)
+comes back with it, for the upload history.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import AsyncIterator
-from typing import Any
+from typing import Any, NamedTuple
+from urllib.parse import unquote
 
 from python_multipart.multipart import MultipartParser, parse_options_header
 
@@ -21,6 +25,40 @@ MULTIPART = "multipart/form-data"
 ENVELOPE = 1 << 20
 MAX_FIELD = 64 << 10
 TEXT_FIELDS = {"tail", "flight_id", "start_utc", "model", "csrf_token"}
+#: longest file name kept (the column's width)
+MAX_FILE_NAME = 255
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
+class ReceivedUpload(NamedTuple):
+    file: TempUpload  #: the body's file, hashed, in the store's ``tmp/``
+    fields: dict[str, str]  #: the text form fields (:data:`TEXT_FIELDS`)
+    file_name: str | None  #: the file's own name as the client gave it, cleaned; None if none
+
+
+def clean_file_name(raw: bytes | str | None) -> str | None:
+    """A client's file name as shown to users: its last path part, no control characters.
+
+    Some clients send the whole path (``C:\\logs\\f.zip``); only the name is kept.
+    """
+    if raw is None:
+        return None
+    text = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else raw
+    name = _CONTROL.sub("", re.split(r"[/\\]", text)[-1]).strip()
+    return name[:MAX_FILE_NAME] or None
+
+
+def _header_file_name(headers: Any) -> str | None:
+    """``X-File-Name`` (percent-encoded, as the upload page sends it) or the raw body's
+    ``Content-Disposition`` filename."""
+    given = headers.get("x-file-name")
+    if given:
+        return clean_file_name(unquote(given))
+    disposition = headers.get("content-disposition")
+    if disposition:
+        _, opts = parse_options_header(disposition)
+        return clean_file_name(opts.get(b"filename"))
+    return None
 
 
 class _Form:
@@ -28,6 +66,7 @@ class _Form:
         self.store, self.limit = store, limit
         self.fields: dict[str, str] = {}
         self.file: TempUpload | None = None
+        self.file_name: str | None = None
         self.error: Exception | None = None
         self._writer: Any = None
         self._hname = b""
@@ -66,6 +105,7 @@ class _Form:
                 self.error = InvalidInput("send exactly one 'file' part")
                 return
             self._writer = self.store.writer()
+            self.file_name = clean_file_name(opts.get(b"filename"))
 
     def _data(self, data: bytes, start: int, end: int) -> None:
         if self.error is not None:
@@ -101,8 +141,9 @@ class _Form:
 
 async def receive_upload(
     headers: Any, stream: AsyncIterator[bytes], store: RawStore, limit: int
-) -> tuple[TempUpload, dict[str, str]]:
-    """Stream the request body into a temp file; returns it and the text form fields.
+) -> ReceivedUpload:
+    """Stream the request body into a temp file; returns it, the text form fields and the
+    file's own name.
 
     Raises 413 past ``limit``, 415 for another content type, 422 without a ``file`` part.
     Nothing is left in ``tmp/`` when it raises.
@@ -114,7 +155,8 @@ async def receive_upload(
         raise PayloadTooLarge(f"upload exceeds {limit // (1 << 20)} MiB")
     if ctype_s in RAW_TYPES:
         try:
-            return await store.receive(stream, limit=limit), {}
+            file = await store.receive(stream, limit=limit)
+            return ReceivedUpload(file, {}, _header_file_name(headers))
         except TooLarge:
             raise PayloadTooLarge(f"upload exceeds {limit // (1 << 20)} MiB") from None
     if ctype_s != MULTIPART:
@@ -146,4 +188,4 @@ async def receive_upload(
         if isinstance(exc, ValueError) and not isinstance(exc, InvalidInput | PayloadTooLarge):
             raise InvalidInput(f"malformed multipart body: {exc}") from None
         raise
-    return form.file, form.fields
+    return ReceivedUpload(form.file, form.fields, form.file_name or _header_file_name(headers))

@@ -1,0 +1,29 @@
+"""The uploaded file's own name on each flight (``flights.file_name``; issue 17 item 5).
+
+Revision ID: 0007
+Revises: 0005
+Create Date: 2026-12-17 18:50:00
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import sqlalchemy as sa
+from alembic import op
+
+revision: str = "0007"
+down_revision: str | None = "0005"
+branch_labels: str | Sequence[str] | None = None
+depends_on: str | Sequence[str] | None = None
+
+
+def upgrade() -> None:
+    # nullable: flights uploaded before this revision (or as a raw body without a name) have none
+    with op.batch_alter_table("flights") as b:
+        b.add_column(sa.Column("file_name", sa.String(length=255), nullable=True))
+
+
+def downgrade() -> None:
+    with op.batch_alter_table("flights") as b:
+        b.drop_column("file_name")
