@@ -68,6 +68,13 @@
   }
 
   // --- upload page ---------------------------------------------------------------------
+  // Each file is its own request (one bad file sinks only itself) and its own row:
+  // waiting -> uploading n % -> queued -> analysing (stage, n %) -> done | failed | rejected.
+  // The jobs' progress comes from one server-sent event stream for all of the page's jobs
+  // (a browser opens at most 6 connections to a server: one stream per job would stall the
+  // uploads); polling /jobs/{id}/status when EventSource is absent or its stream fails.
+  var UPLOADS_AT_ONCE = 2;
+
   function text(el, s) { el.textContent = s; return el; }
   function mk(tag, cls) { var e = document.createElement(tag); if (cls) e.className = cls; return e; }
 
@@ -77,27 +84,104 @@
   }
   function word(zone, prefix, value) { var w = words(zone)[prefix + value]; return w || value; }
 
-  function poll(zone, item, jobId, flightId) {
-    var bar = item.querySelector("progress.job"), status = item.querySelector(".status");
+  function setState(item, state, s) {
+    item.dataset.state = state;
+    text(item.querySelector(".status"), s);
+  }
+
+  // a job's state (the body of GET /api/v1/jobs/{id} or of /jobs/{id}/status) on its row
+  function showJob(up, item, j) {
+    var zone = up.zone, bar = item.querySelector("progress.job"), status = item.querySelector(".status");
+    var pct = Math.round(100 * (j.progress || 0));
+    bar.value = j.progress || 0;
+    item.dataset.status = j.status;
+    if (j.status === "succeeded") {
+      item.finished = true;
+      setState(item, "done", zone.dataset.tDone + " ");
+      var a = mk("a", "result"); a.href = "/flights/" + encodeURIComponent(item.dataset.flight);
+      status.appendChild(text(a, zone.dataset.tOpen));
+      item.classList.add("ok");
+    } else if (j.status === "failed") {
+      item.finished = true;
+      setState(item, "failed", zone.dataset.tFailed + ": " + (j.error || ""));
+      item.classList.add("bad");
+    } else if (j.status === "running") {
+      setState(item, "analysing", zone.dataset.tAnalysing + (j.stage ? " · " + word(zone, "stage_", j.stage) : "") + " · " + pct + " %");
+    } else {
+      setState(item, "queued", word(zone, "status_", j.status));
+    }
+  }
+
+  function gone(up, item) {
+    item.finished = true;
+    item.classList.add("bad");
+    setState(item, "failed", up.zone.dataset.tGone);
+  }
+
+  function poll(up, item) {
+    var jobId = item.dataset.job;
     fetch("/jobs/" + encodeURIComponent(jobId) + "/status", { credentials: "same-origin" })
-      .then(function (r) { return r.json(); })
-      .then(function (j) {
-        bar.value = j.progress || 0;
-        item.dataset.status = j.status;
-        text(status, word(zone, "status_", j.status) + (j.stage ? " · " + word(zone, "stage_", j.stage) : "") + " · " + Math.round(100 * (j.progress || 0)) + " %");
-        if (j.status === "succeeded") {
-          text(status, zone.dataset.tSucceeded + " ");
-          var a = mk("a", "result"); a.href = "/flights/" + encodeURIComponent(flightId);
-          status.appendChild(text(a, zone.dataset.tOpen));
-          item.classList.add("ok");
-        } else if (j.status === "failed") {
-          text(status, zone.dataset.tFailed + ": " + (j.error || ""));
-          item.classList.add("bad");
-        } else {
-          setTimeout(function () { poll(zone, item, jobId, flightId); }, 1000);
-        }
+      .then(function (r) {
+        if (r.status === 404) { gone(up, item); return null; }
+        if (!r.ok) throw new Error(String(r.status));
+        return r.json();
       })
-      .catch(function () { setTimeout(function () { poll(zone, item, jobId, flightId); }, 2000); });
+      .then(function (j) {
+        if (!j) return;
+        showJob(up, item, j);
+        if (!item.finished) setTimeout(function () { poll(up, item); }, 1000);
+      })
+      .catch(function () { setTimeout(function () { poll(up, item); }, 2000); });
+  }
+
+  function pending(up) {
+    return Object.keys(up.jobs).filter(function (id) { return !up.jobs[id].finished; });
+  }
+
+  function usePolling(up) {
+    up.polling = true;
+    if (up.stream) { up.stream.close(); up.stream = null; }
+    pending(up).forEach(function (id) { poll(up, up.jobs[id]); });
+  }
+
+  // (re)open the page's one stream on every unfinished job; soon after a new job, so that
+  // files finishing their upload together cost one reconnection
+  function openStream(up) {
+    if (up.stream) { up.stream.close(); up.stream = null; }
+    var ids = pending(up);
+    if (!ids.length || up.polling) return;
+    var url = "/api/v1/jobs/events?" + ids.map(function (id) { return "id=" + encodeURIComponent(id); }).join("&");
+    var es = new window.EventSource(url, { withCredentials: true }), errors = 0;
+    up.stream = es;
+    es.addEventListener("job", function (e) {
+      errors = 0;
+      var j = JSON.parse(e.data), item = up.jobs[j.id];
+      if (item && !item.finished) showJob(up, item, j);
+    });
+    es.addEventListener("end", function (e) {
+      es.close();
+      if (up.stream === es) up.stream = null;
+      var found = (JSON.parse(e.data || "{}").jobs) || [];
+      ids.forEach(function (id) {
+        var item = up.jobs[id];
+        if (item && !item.finished && found.indexOf(id) < 0) gone(up, item);
+      });
+      if (pending(up).length) openStream(up); // jobs added while this stream ran
+    });
+    es.onerror = function () {
+      // CLOSED: the server refused the stream (EventSource gives up); CONNECTING: it retries
+      // by itself (a stream's time limit), but three failures without an event in between mean
+      // the stream does not work here (a proxy buffering it): poll instead
+      errors += 1;
+      if (es.readyState === window.EventSource.CLOSED || errors >= 3) usePolling(up);
+    };
+  }
+
+  function watch(up, item) {
+    up.jobs[item.dataset.job] = item;
+    if (up.polling) { poll(up, item); return; }
+    clearTimeout(up.reopen);
+    up.reopen = setTimeout(function () { openStream(up); }, 150);
   }
 
   function showProblems(item, body) {
@@ -109,45 +193,77 @@
     item.appendChild(ul);
   }
 
-  function uploadOne(zone, file) {
-    var list = document.getElementById("upload-list");
-    var item = mk("li", "upload");
-    item.appendChild(text(mk("span", "name"), file.name + " (" + Math.round(file.size / 1024) + " " + zone.dataset.tKib + ")"));
-    var up = mk("progress", "upload"); up.max = 1; up.value = 0; item.appendChild(up);
-    var job = mk("progress", "job"); job.max = 1; job.value = 0; item.appendChild(job);
-    var status = text(mk("span", "status"), "0 %"); item.appendChild(status);
-    list.appendChild(item);
+  function send(up, item, file) {
+    var zone = up.zone, bar = item.querySelector("progress.upload");
+    up.active += 1;
+    setState(item, "uploading", zone.dataset.tUploading + " · 0 %");
     var fd = new FormData(); fd.append("file", file, file.name);
     var xhr = new XMLHttpRequest();
     xhr.open("POST", "/upload/file");
     xhr.setRequestHeader("X-CSRF-Token", zone.dataset.csrf);
     xhr.setRequestHeader("X-File-Name", encodeURIComponent(file.name));
     xhr.upload.onprogress = function (e) {
-      if (e.lengthComputable) { up.value = e.loaded / e.total; text(status, Math.round(100 * up.value) + " %"); }
+      if (e.lengthComputable && e.total) {
+        bar.value = e.loaded / e.total;
+        setState(item, "uploading", zone.dataset.tUploading + " · " + Math.round(100 * bar.value) + " %");
+      }
     };
+    function next() { up.active -= 1; pump(up); }
     xhr.onload = function () {
       var body = {};
       try { body = JSON.parse(xhr.responseText); } catch (e) { body = { detail: xhr.responseText }; }
-      up.value = 1;
+      bar.value = 1;
       if (xhr.status === 200 || xhr.status === 202) {
         item.dataset.flight = body.flight; item.dataset.job = body.job;
-        text(status, (body.duplicate ? zone.dataset.tDuplicate + " · " : "") + zone.dataset.tQueued);
-        poll(zone, item, body.job, body.flight);
+        setState(item, "queued", (body.duplicate ? zone.dataset.tDuplicate + " · " : "") + zone.dataset.tQueued);
+        watch(up, item);
       } else {
+        item.finished = true;
         item.classList.add("bad"); item.dataset.status = "rejected";
-        text(status, zone.dataset.tRejected + " (" + xhr.status + "): " + (body.detail || ""));
-        showProblems(item, body);
+        if (body.reason) item.dataset.reason = body.reason;
+        var why = body.reason === "empty_file" ? zone.dataset.tEmpty : (body.detail || "");
+        setState(item, "rejected", zone.dataset.tRejected + " (" + xhr.status + "): " + why);
+        if (body.reason !== "empty_file") showProblems(item, body);
       }
+      next();
     };
-    xhr.onerror = function () { item.classList.add("bad"); text(status, zone.dataset.tNetwork); };
+    xhr.onerror = function () {
+      item.finished = true;
+      item.classList.add("bad"); setState(item, "rejected", zone.dataset.tNetwork);
+      next();
+    };
     xhr.send(fd);
+  }
+
+  function pump(up) {
+    while (up.active < UPLOADS_AT_ONCE && up.waiting.length) {
+      var w = up.waiting.shift();
+      send(up, w.item, w.file);
+    }
+  }
+
+  function uploadOne(up, file) {
+    var zone = up.zone, list = document.getElementById("upload-list");
+    var item = mk("li", "upload");
+    item.appendChild(text(mk("span", "name userdata"), file.name + " (" + Math.round(file.size / 1024) + " " + zone.dataset.tKib + ")"));
+    var bar = mk("progress", "upload"); bar.max = 1; bar.value = 0; item.appendChild(bar);
+    var job = mk("progress", "job"); job.max = 1; job.value = 0; item.appendChild(job);
+    item.appendChild(mk("span", "status"));
+    setState(item, "waiting", zone.dataset.tWaiting);
+    list.appendChild(item);
+    up.waiting.push({ item: item, file: file });
   }
 
   function wireUpload() {
     var zone = document.getElementById("dropzone");
     if (!zone) return;
+    var up = { zone: zone, waiting: [], active: 0, jobs: {}, stream: null, reopen: null,
+               polling: typeof window.EventSource !== "function" };
     var input = document.getElementById("file-input");
-    function files(list) { Array.prototype.forEach.call(list, function (f) { uploadOne(zone, f); }); }
+    function files(list) {
+      Array.prototype.forEach.call(list, function (f) { uploadOne(up, f); });
+      pump(up);
+    }
     zone.addEventListener("dragover", function (e) { e.preventDefault(); zone.classList.add("over"); });
     zone.addEventListener("dragleave", function () { zone.classList.remove("over"); });
     zone.addEventListener("drop", function (e) {

@@ -204,6 +204,39 @@ def test_upload_page_rejects_with_problems_and_records_history(fleet):
     assert r.status_code == 403
 
 
+def test_upload_history_names_files_and_keeps_rest_rejections(fleet):
+    """Accepted uploads by the file's own name, REST rejections with their reasons, an empty
+    file said to be one (from the page and from the API alike)."""
+    c = fleet["client"]
+    key = {"Authorization": f"Bearer {fleet['key_a']}"}
+    c.cookies.clear()
+    files = {"file": ("ground-station-empty.zip", io.BytesIO(b""), "application/zip")}
+    r = c.post("/api/v1/flights", files=files, headers=key)
+    assert r.status_code == 422 and r.json()["reason"] == "empty_file"
+    token = login(c, "d-engineer")
+    files = {"file": ("page-empty.zip", io.BytesIO(b""), "application/zip")}
+    r = c.post("/upload/file", files=files, headers={"X-CSRF-Token": token})
+    assert r.status_code == 422 and r.json()["reason"] == "empty_file"
+    history = c.get("/upload").text.split('<table id="history"')[1]
+    rows = {  # file name -> its history row
+        re.search(r'<td class="userdata">(?:<a [^>]*>)?([^<]+)', tr).group(1): tr
+        for tr in history.split("<tr ")[1:]
+    }
+    api_row, page_row = rows["ground-station-empty.zip"], rows["page-empty.zip"]
+    assert 'data-reason="empty_file"' in api_row and "empty file" in api_row
+    assert "via the API" in api_row and "station" in api_row
+    assert "via the API" not in page_row and "d-engineer" in page_row and "(422)" in page_row
+    assert "unrecognised" not in api_row + page_row
+    accepted = rows["flight.zip"]  # the fleet's uploads, by the name their client gave
+    assert 'href="/flights/fl_' in accepted and f"{TAIL} {TAIL}-" in accepted
+    c.cookies.set("navhealth_lang", "ru")
+    try:
+        ru = c.get("/upload").text
+        assert "пустой файл" in ru and "через API" in ru
+    finally:
+        c.cookies.set("navhealth_lang", "en")
+
+
 def test_jobs_retry_is_admin_only(fleet):
     c = fleet["client"]
     token = login(c, "d-engineer")

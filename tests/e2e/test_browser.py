@@ -177,3 +177,55 @@ def test_api_docs_render_offline(page, server, path, ready):
     outside = [u for u in page.seen if not u.startswith((server["base"] + "/", "data:"))]
     assert not outside, outside
     assert any("/static/api-docs/" in u for u in page.seen)
+
+
+def test_several_files_at_once_each_with_its_own_progress(page, server, shots):
+    """Three files chosen at once (two small logs and an empty file): one request each, the
+    jobs' progress over one event stream, two done with a link, one said to be empty; then,
+    without EventSource, the same page falls back to polling."""
+    from dashboard.helpers import flight_zip
+
+    base, tmp = server["base"], Path(server["tmp"])
+    paths = [tmp / "multi-1.zip", tmp / "multi-2.zip", tmp / "multi-empty.zip"]
+    paths[0].write_bytes(flight_zip(310, tail="E2E-MULTI", day=1))
+    paths[1].write_bytes(flight_zip(311, tail="E2E-MULTI", day=2))
+    paths[2].write_bytes(b"")
+    _login(page, base, "e2e-engineer")
+    page.goto(f"{base}/upload")
+    page.set_input_files("#file-input", [str(p) for p in paths])
+    items = page.locator("li.upload")
+    assert items.count() == 3
+    page.wait_for_function(
+        "() => Array.from(document.querySelectorAll('li.upload'))"
+        ".every(li => ['done', 'failed', 'rejected'].includes(li.dataset.state))",
+        timeout=120_000,
+    )
+    states = {
+        items.nth(i).locator(".name").inner_text().split(" (")[0]: items.nth(i) for i in range(3)
+    }
+    for name in ("multi-1.zip", "multi-2.zip"):
+        item = states[name]
+        assert item.get_attribute("data-state") == "done", item.inner_text()
+        assert item.locator("progress.job").evaluate("e => e.value") == 1
+        assert item.locator("a.result").get_attribute("href").startswith("/flights/fl_")
+    empty = states["multi-empty.zip"]
+    assert empty.get_attribute("data-state") == "rejected"
+    assert "empty file" in empty.inner_text() and "unrecognised" not in empty.inner_text()
+    assert empty.get_attribute("data-reason") == "empty_file"
+    # one POST per file; progress over the event stream, not by polling
+    assert sum("/upload/file" in u for u in page.seen) == 3
+    assert any("/api/v1/jobs/events?id=" in u for u in page.seen)
+    assert not any(re.search(r"/jobs/job_\w+/status", u) for u in page.seen)
+    page.screenshot(path=str(shots / "upload-multi.png"), full_page=False)
+    page.reload()
+    history = page.locator("#history").inner_text()
+    assert all(p.name in history for p in paths) and "empty file" in history
+
+    # no EventSource in this browser: the page polls the job instead (a known file: its job
+    # has finished, so the poll ends at once)
+    page.add_init_script("delete window.EventSource")
+    page.goto(f"{base}/upload")
+    assert page.evaluate("typeof window.EventSource") == "undefined"
+    page.set_input_files("#file-input", str(paths[0]))
+    page.locator("li.upload[data-state=done] a.result").wait_for(timeout=30_000)
+    assert any(re.search(r"/jobs/job_\w+/status", u) for u in page.seen)

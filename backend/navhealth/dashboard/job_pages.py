@@ -14,7 +14,7 @@ from navhealth.flights.models import JOB_STATES
 from .actions import retry_job
 from .flight_queries import jobs_rows
 from .i18n import word
-from .upload_history import record_rejection, upload_history
+from .upload_history import upload_history
 from .web import check_form, current_page, error_page, render, secure, to_login
 
 router = APIRouter(include_in_schema=False)
@@ -44,21 +44,26 @@ def upload_page(request: Request, session: deps.DbSession) -> Response:
 
 @router.post("/upload/file")
 async def upload_file(request: Request, session: deps.DbSession) -> Response:
-    """One file from the upload page: the upload API's path, plus the history of rejections."""
+    """One file from the upload page (one request per file, so one bad file sinks only
+    itself): the upload API's path, and its rejections in the upload history alike."""
+    from navhealth.flights.endpoints import remember_rejection
     from navhealth.flights.upload import receive_upload
 
-    page = current_page(request, session)
+    # Every database call runs off the event loop: on SQLite a write transaction waits for the
+    # lock (busy_timeout, 30 s), and a wait on the loop stalls the very request that holds the
+    # lock, so several files at once answered 503 after 30 s (issue 17).
+    page = await run_in_threadpool(current_page, request, session)
     if page is None:
         return secure(JSONResponse({"error": "unauthorized"}, status_code=401))
     app = request.app
     settings = app.state.settings
-    filename = request.headers.get("x-file-name", "")[:200] or "upload"
-    size = request.headers.get("content-length")
+    file_name = None
     try:
         deps.check_csrf(request, settings, request.headers.get("x-csrf-token"))
         deps.require(page.principal, "upload")
-        session.commit()  # no transaction (SQLite: write lock) held while the body streams
-        upload, fields = await receive_upload(
+        # no transaction (SQLite: the write lock) held while the body streams
+        await run_in_threadpool(session.commit)
+        upload, fields, file_name = await receive_upload(
             request.headers, request.stream(), app.state.store, settings.max_upload_bytes
         )
         app.state.metrics.upload_bytes.inc(upload.size)
@@ -74,21 +79,12 @@ async def upload_file(request: Request, session: deps.DbSession) -> Response:
             max_attempts=settings.max_attempts,
             dispatch=app.state.dispatch,
             max_upload_bytes=settings.max_upload_bytes,
+            file_name=file_name,
         )
     except NavHealthError as exc:
-        session.rollback()
+        await run_in_threadpool(session.rollback)
         app.state.metrics.uploads.labels("rejected").inc()
-        if exc.status != 403:
-            record_rejection(
-                settings.data_dir,
-                org_id=page.user.org_id,
-                username=page.user.username,
-                filename=filename,
-                size=int(size) if size and size.isdigit() else None,
-                status=exc.status,
-                detail=exc.detail,
-                problems=exc.extra.get("problems") or [],
-            )
+        remember_rejection(request, page.principal, exc, file_name=file_name, via="page")
         return secure(JSONResponse(exc.body(), status_code=exc.status))
     app.state.metrics.uploads.labels("created" if outcome.created else "duplicate").inc()
     return secure(
@@ -99,6 +95,7 @@ async def upload_file(request: Request, session: deps.DbSession) -> Response:
                 "duplicate": not outcome.created,
                 "tail": outcome.flight.tail,
                 "flight_id": outcome.flight.flight_id,
+                "file_name": outcome.flight.file_name or file_name,
             },
             status_code=202 if outcome.created else 200,
         )

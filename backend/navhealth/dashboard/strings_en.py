@@ -241,4 +241,12 @@ EN: dict[str, str | tuple[str, ...]] = {
     "scope_upload": "upload",
     "scope_read": "read",
     "imu_replaced": "IMU replaced, new serial {serial}",
+    # the upload page's per-file states (issue 17 item 5)
+    "upload_waiting": "waiting to upload",
+    "upload_uploading": "uploading",
+    "upload_analysing": "analysing",
+    "upload_done": "done",
+    "empty_file": "empty file",
+    "job_gone": "the flight was deleted",
+    "via_api": "via the API",
 }

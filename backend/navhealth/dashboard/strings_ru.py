@@ -244,4 +244,12 @@ RU: dict[str, str | tuple[str, ...]] = {
     "scope_read": "чтение",
     "export_csv": "CSV",
     "imu_replaced": "БИНС заменена, новый серийный номер {serial}",
+    # the upload page's per-file states (issue 17 item 5)
+    "upload_waiting": "ожидает загрузки",
+    "upload_uploading": "загружается",
+    "upload_analysing": "анализ",
+    "upload_done": "готово",
+    "empty_file": "пустой файл",
+    "job_gone": "полёт удалён",
+    "via_api": "через API",
 }
