@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= var/demo
 
-.PHONY: run test bench validate validate-real lint install clean clean-numba e2e-deps e2e-deps-auto
+.PHONY: run test bench bench-pages validate validate-real lint install clean clean-numba e2e-deps e2e-deps-auto
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -52,6 +52,11 @@ bench: $(STAMP)
 	    && pg_isready -q -h 127.0.0.1 -p 5432; then \
 	  export NAVHEALTH_TEST_DATABASE_URL="postgresql+psycopg://postgres@127.0.0.1:5432/test"; fi; \
 	$(PY) tests/benchmarks/run.py
+
+## bench-pages: the dashboard's page loads in Chromium alone (aircraft page of 200 flights, a 1 h
+## flight; seeded once through the upload API into var/bench-pages/, reused afterwards)
+bench-pages: $(STAMP)
+	$(PY) tests/benchmarks/run.py pages
 
 ## validate: long Monte-Carlo validations; rewrites docs/validation.md
 validate: $(STAMP)

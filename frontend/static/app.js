@@ -28,7 +28,9 @@
 
   function draw(el) {
     if (el.dataset.drawn || !window.Plotly) return;
-    if (el.offsetParent === null) return; // hidden (closed <details>): drawn when opened
+    // in a closed <details>: drawn when it opens. (Not offsetParent: Chromium keeps a closed
+    // details' content laid out, content-visibility hidden, so every figure was drawn at load.)
+    if (el.closest("details:not([open])")) return;
     el.dataset.drawn = "1";
     var fig = JSON.parse(el.getAttribute("data-figure"));
     var layout = Object.assign({ autosize: true, font: { size: 11 } }, fig.layout || {});

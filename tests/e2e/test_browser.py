@@ -68,6 +68,12 @@ def test_engineer_journey(page, server, shots):
 
     page.locator("#flights-table a").first.click()
     page.wait_for_selector("#fig-sensor-accel_x svg.main-svg")
+    # sections closed at load (sensors and channels in tolerance, correlation functions) draw
+    # their figures when opened
+    closed = page.locator("details.figs:not([open]) .fig")
+    assert closed.count() >= 1 and not closed.first.evaluate("e => !!e.data")
+    page.eval_on_selector_all("details.figs", "ds => ds.forEach(d => { d.open = true; })")
+    page.wait_for_selector("[id^=fig-acf-] svg.main-svg")
     for sel in ("#fig-sensor-accel_x .fig", "[id^=fig-channel-] .fig", "[id^=fig-acf-] .fig"):
         info = _plot_info(page, sel)
         assert info and all(p["svg"] and p["traces"] >= 1 for p in info), sel

@@ -74,13 +74,28 @@ def flight_page(flight_id: str, request: Request, session: deps.DbSession) -> Re
         figures = flight_figures(series_from_stored(view["columns"], view["report"]))
         for fig in figures.values():
             translate_figure(fig, page.lang, lambda s: state_name(page.lang, s))
+    # each sensor's and channel's figures in a section of their own, open when its state needs
+    # attention: a closed section's figures are drawn only when it is opened (a 1 h flight's
+    # 25 figures of 3600 points each took seconds to draw at load; issue 17)
+    states = {d["name"]: d["state"] for d in view["decisions"]}
+    attention = ("degraded", "failed")
+    sensors = [s for s in SENSORS if f"estimate_{s}" in figures]
+    any_open = any(states.get(s) in attention for s in sensors)
     groups = {
         "sensors": [
-            (s, [figures.get(f"estimate_{s}"), figures.get(f"statistics_{s}")])
-            for s in SENSORS
-            if f"estimate_{s}" in figures
+            (
+                s,
+                states.get(s),
+                states.get(s) in attention or (not any_open and n == 0),
+                [figures.get(f"estimate_{s}"), figures.get(f"statistics_{s}")],
+            )
+            for n, s in enumerate(sensors)
         ],
-        "channels": [(k[8:], f) for k, f in figures.items() if k.startswith("channel_")],
+        "channels": [
+            (k[8:], states.get(k[8:]), states.get(k[8:]) in attention, f)
+            for k, f in figures.items()
+            if k.startswith("channel_")
+        ],
         "acf": [
             (s, figures.get(f"correlation_{s}")) for s in SENSORS if f"correlation_{s}" in figures
         ],
