@@ -19,11 +19,12 @@ depends_on: str | Sequence[str] | None = None
 
 
 def upgrade() -> None:
-    # nullable: flights uploaded before this revision (or as a raw body without a name) have none
-    with op.batch_alter_table("flights") as b:
-        b.add_column(sa.Column("file_name", sa.String(length=255), nullable=True))
+    # nullable: flights uploaded before this revision (or as a raw body without a name) have
+    # none. Plain ALTER TABLE, never a batch (copy-and-move) on SQLite: dropping the old
+    # flights table would cascade-delete every flight's advisories, actions and metrics.
+    op.add_column("flights", sa.Column("file_name", sa.String(length=255), nullable=True))
 
 
 def downgrade() -> None:
-    with op.batch_alter_table("flights") as b:
-        b.drop_column("file_name")
+    # SQLite >= 3.35 drops a column in place (no table copy, so no cascade; see upgrade)
+    op.execute("ALTER TABLE flights DROP COLUMN file_name")

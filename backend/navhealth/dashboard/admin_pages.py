@@ -6,7 +6,9 @@ from typing import Any
 
 from fastapi import APIRouter, Request
 from fastapi.responses import RedirectResponse, Response
+from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
+from starlette.datastructures import FormData
 
 from navhealth.accounts import deps
 from navhealth.accounts import service as accounts
@@ -62,17 +64,23 @@ def admin_page(request: Request, session: deps.DbSession) -> Response:
 
 @router.post("/admin/{what}")
 async def admin_post(what: str, request: Request, session: deps.DbSession) -> Response:
+    # the form is read on the event loop, every database call off it: on SQLite a write
+    # waits for the lock (busy_timeout), and a wait on the loop stalls the very request
+    # that holds the lock (the upload page's 503s, issue 17)
+    form = await request.form()
+    return await run_in_threadpool(_admin_post, what, request, session, form)
+
+
+def _admin_post(what: str, request: Request, session: Session, form: FormData) -> Response:
     page = current_page(request, session)
     if page is None:
         return to_login(request)
-    form = await request.form()
     new_key = None
     try:
         check_form(request, page, form, "admin")
         org = session.get_one(Org, page.user.org_id)
         if what == "users":
-            await run_in_threadpool(
-                accounts.create_user,
+            accounts.create_user(
                 session,
                 org=org,
                 username=str(form.get("username") or "").strip(),

@@ -8,6 +8,9 @@ from urllib.parse import quote
 
 from fastapi import APIRouter, Request
 from fastapi.responses import RedirectResponse, Response
+from sqlalchemy.orm import Session
+from starlette.concurrency import run_in_threadpool
+from starlette.datastructures import FormData
 
 from navhealth.accounts import deps
 from navhealth.errors import NavHealthError, NotFound
@@ -118,10 +121,19 @@ def trend_csv(
 async def advisory_action(
     tail: str, advisory_id: str, request: Request, session: deps.DbSession
 ) -> Response:
+    # the form is read on the event loop, every database call off it: on SQLite a write
+    # waits for the lock (busy_timeout), and a wait on the loop stalls the very request
+    # that holds the lock (the upload page's 503s, issue 17)
+    form = await request.form()
+    return await run_in_threadpool(_advisory_action, tail, advisory_id, request, session, form)
+
+
+def _advisory_action(
+    tail: str, advisory_id: str, request: Request, session: Session, form: FormData
+) -> Response:
     page = current_page(request, session)
     if page is None:
         return to_login(request)
-    form = await request.form()
     try:
         check_form(request, page, form, "acknowledge")
         record_action(
@@ -144,12 +156,16 @@ async def identify_unit(
     tail: str, serial: str, request: Request, session: deps.DbSession
 ) -> Response:
     """An engineer starts the likelihood identification of a unit (as POST .../identify)."""
+    form = await request.form()
+    return await run_in_threadpool(_identify_unit, serial, request, session, form)
+
+
+def _identify_unit(serial: str, request: Request, session: Session, form: FormData) -> Response:
     from navhealth.fleet import identify
 
     page = current_page(request, session)
     if page is None:
         return to_login(request)
-    form = await request.form()
     try:
         check_form(request, page, form, "reprocess")
         identify.create_job(

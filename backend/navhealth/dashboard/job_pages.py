@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse, RedirectResponse, Response
+from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
+from starlette.datastructures import FormData
 
 from navhealth.accounts import deps
 from navhealth.errors import NavHealthError, NotFound
@@ -157,10 +159,17 @@ def jobs_page(request: Request, session: deps.DbSession, status: str | None = No
 
 @router.post("/jobs/{job_id}/retry")
 async def job_retry(job_id: str, request: Request, session: deps.DbSession) -> Response:
+    # the form is read on the event loop, every database call off it: on SQLite a write
+    # waits for the lock (busy_timeout), and a wait on the loop stalls the very request
+    # that holds the lock (the upload page's 503s, issue 17)
+    form = await request.form()
+    return await run_in_threadpool(_job_retry, job_id, request, session, form)
+
+
+def _job_retry(job_id: str, request: Request, session: Session, form: FormData) -> Response:
     page = current_page(request, session)
     if page is None:
         return to_login(request)
-    form = await request.form()
     try:
         check_form(request, page, form, "admin")
         if job_id.startswith("calj_"):  # a calibration job (navhealth.calibrations)
