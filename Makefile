@@ -42,7 +42,7 @@ e2e-deps-auto:
 test: $(STAMP) e2e-deps-auto
 	$(VENV)/bin/ruff check backend tests
 	$(VENV)/bin/lint-imports
-	@$(PY) -m pytest -q; rc=$$?; \
+	@$(PY) -m pytest -q --durations=25; rc=$$?; \
 	if [ ! -x /usr/bin/chromium ]; then echo; \
 	  echo "make test: the browser tests (tests/e2e) were SKIPPED: /usr/bin/chromium is absent."; \
 	  echo "make test: enable them with: sudo make e2e-deps"; fi; exit $$rc

@@ -93,6 +93,18 @@ RULES: dict[tuple[str, str], Rule] = {
     ),
     ("GET", "/api/v1/flights/{flight_id}/actions"): READ,
     ("GET", "/api/v1/jobs/{job_id}"): READ,
+    # the event streams run until their jobs end: here they are asked for a made-up job (404),
+    # which checks their gates; tests/api/test_job_events.py streams real jobs and checks the
+    # other organisation's 404
+    ("GET", "/api/v1/jobs/events"): Rule(
+        "api", "read", own_may_404=True, query={"id": "job_matrix_none"}
+    ),
+    ("GET", "/api/v1/jobs/{job_id}/events"): Rule("api", "read", scoped=True, own_may_404=True),
+    # no calibration job exists in this world: the owner's 404 is the made-up id's
+    ("GET", "/api/v1/calibration-jobs"): Rule("api", "read"),
+    ("GET", "/api/v1/calibration-jobs/{job_id}"): Rule(
+        "api", "read", scoped=True, own_may_404=True
+    ),
     ("POST", "/api/v1/advisories/{advisory_id}/actions"): Rule(
         "api", "acknowledge", scoped=True, json={"kind": "acknowledge", "note": "matrix"}
     ),
@@ -265,6 +277,8 @@ def _url(path: str, params: dict[str, str], ident_job: str) -> str:
     values = dict(params)
     if path.startswith("/api/v1/identification-jobs/"):
         values["job_id"] = ident_job
+    if path in ("/api/v1/jobs/{job_id}/events", "/api/v1/calibration-jobs/{job_id}"):
+        values["job_id"] = "job_matrix_none"  # see RULES: a stream of a real job would not end
     if path == "/static/api-docs/{name}":
         values["name"] = "swagger-ui.css"
     return path.format(**values)

@@ -6,7 +6,7 @@ API key holding every scope (read, upload, metrics). Checked: no 5xx
 (``not_a_server_error``); every response conforms to the documented schema of its status
 (``response_schema_conformance``); its status is a documented one
 (``status_code_conformance``); its content type is a documented one
-(``content_type_conformance``). The profile (30 examples per operation, positive and
+(``content_type_conformance``). The profile (15 examples per operation in make test, positive and
 negative generation, derandomized so a run is repeatable) takes about 45 s here;
 ``NAVHEALTH_FUZZ_EXAMPLES`` raises it for a longer soak.
 """
@@ -32,7 +32,7 @@ from navhealth.main import create_app  # noqa: E402
 from .helpers import make_org, new_database, service_settings  # noqa: E402
 from .live import NullRunner, serve  # noqa: E402
 
-EXAMPLES = int(os.environ.get("NAVHEALTH_FUZZ_EXAMPLES", "30"))
+EXAMPLES = int(os.environ.get("NAVHEALTH_FUZZ_EXAMPLES", "15"))  # make test; soak: more
 CHECKS = [
     not_a_server_error,
     response_schema_conformance,

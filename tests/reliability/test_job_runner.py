@@ -101,16 +101,18 @@ def wait_running(client, key, job_ids, timeout=180.0) -> None:
 
 
 def test_poison_jobs_fail_after_exactly_max_attempts_and_spare_a_sibling(tmp_path):
-    with service(tmp_path, job_timeout_s=1.0) as (client, key, runner):
+    # 2 attempts, not the default 3: "exactly the setting" is proven either way, and every
+    # killed or timed-out attempt costs a pool process respawn (seconds of imports)
+    with service(tmp_path, job_timeout_s=1.0, max_attempts=2) as (client, key, runner):
         ids = {n: send(client, key, f"{n}-1", seed) for seed, n in enumerate(
             ("hang", "kill", "raise", "quick"), start=61)}  # fmt: skip
         done = {n: wait_job(client, key, j, timeout=90) for n, j in ids.items()}
         for name in ("hang", "kill", "raise"):
             assert done[name]["status"] == "failed", done[name]
-            assert done[name]["attempts"] == 3, done[name]
-        assert done["hang"]["error"] == "timed out after 1 s during each of 3 attempts"
-        assert done["kill"]["error"] == "worker process died during each of 3 attempts"
-        assert done["raise"]["error"] == "RuntimeError: poison (after 3 attempts)"
+            assert done[name]["attempts"] == 2, done[name]
+        assert done["hang"]["error"] == "timed out after 1 s during each of 2 attempts"
+        assert done["kill"]["error"] == "worker process died during each of 2 attempts"
+        assert done["raise"]["error"] == "RuntimeError: poison (after 2 attempts)"
         assert done["quick"]["status"] == "succeeded" and done["quick"]["attempts"] == 1
         assert client.get("/healthz").status_code == 200
 
