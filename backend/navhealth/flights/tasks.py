@@ -66,6 +66,11 @@ def init_context(settings: Settings, runner_tag: str | None = None) -> WorkerCon
     from navhealth.all_models import import_models
 
     import_models()
+    old = _CTX
+    if old is not None:  # its pooled connections closed now, not whenever it is collected
+        bind = old.sessions.kw.get("bind")
+        if bind is not None:
+            bind.dispose(close=old.pid == os.getpid())  # after a fork: the parent's sockets
     engine = make_engine(settings.database_url)
     _CTX = WorkerContext(
         settings, make_sessionmaker(engine), RawStore(settings.data_dir), os.getpid(), runner_tag
