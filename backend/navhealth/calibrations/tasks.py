@@ -17,7 +17,6 @@ import logging
 import os
 import secrets
 import socket
-import threading
 import time
 import traceback
 from collections.abc import Callable
@@ -29,7 +28,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from navhealth.config import Settings
 from navhealth.db import utcnow
-from navhealth.flights.tasks import WorkerContext, context
+from navhealth.flights.tasks import Heartbeat, WorkerContext, context
 
 from . import service
 from .models import CalibrationJob
@@ -69,7 +68,8 @@ def claim(ctx: WorkerContext, job_id: str) -> str | None:
         return token if res.rowcount == 1 else None
 
 
-def _touch(ctx: WorkerContext, job_id: str, token: str, **values: Any) -> bool:
+def _update(ctx: WorkerContext, job_id: str, token: str, **values: Any) -> bool:
+    """Update the job's row if this worker still holds it running (False: it lost the claim)."""
     with ctx.sessions.begin() as s:
         res = s.execute(
             update(CalibrationJob)
@@ -78,23 +78,13 @@ def _touch(ctx: WorkerContext, job_id: str, token: str, **values: Any) -> bool:
                 CalibrationJob.worker == token,
                 CalibrationJob.status == "running",
             )
-            .values(heartbeat_at=utcnow(), **values)
+            .values(**values)
         )
         return res.rowcount == 1
 
 
-class _Heartbeat(threading.Thread):
-    def __init__(self, ctx: WorkerContext, job_id: str, token: str) -> None:
-        super().__init__(name=f"heartbeat-{job_id}", daemon=True)
-        self.ctx, self.job_id, self.token = ctx, job_id, token
-        self.stopped = threading.Event()
-
-    def run(self) -> None:
-        while not self.stopped.wait(self.ctx.settings.heartbeat_s):
-            try:
-                _touch(self.ctx, self.job_id, self.token)
-            except Exception:  # a busy database must not kill the calibration
-                log.warning("heartbeat of %s failed", self.job_id, exc_info=True)
+def _touch(ctx: WorkerContext, job_id: str, token: str, **values: Any) -> bool:
+    return _update(ctx, job_id, token, heartbeat_at=utcnow(), **values)
 
 
 def _progress(ctx: WorkerContext, job_id: str, token: str) -> Callable[[int, int], None]:
@@ -108,17 +98,7 @@ def _progress(ctx: WorkerContext, job_id: str, token: str) -> Callable[[int, int
 
 
 def _end(ctx: WorkerContext, job_id: str, token: str, **values: Any) -> bool:
-    with ctx.sessions.begin() as s:
-        res = s.execute(
-            update(CalibrationJob)
-            .where(
-                CalibrationJob.id == job_id,
-                CalibrationJob.worker == token,
-                CalibrationJob.status == "running",
-            )
-            .values(finished_at=utcnow(), **values)
-        )
-        return res.rowcount == 1
+    return _update(ctx, job_id, token, finished_at=utcnow(), **values)
 
 
 def _fail(ctx: WorkerContext, job_id: str, token: str, reason: str, *, permanent: bool) -> str:
@@ -153,7 +133,7 @@ def run_calibration(job_id: str, ctx: WorkerContext | None = None) -> str:
         size = CalibrationSize(flights=job.flights, flight_s=job.flight_s, seed0=job.seed0)
         fp = job.model_fingerprint
     cache = service.cache_of(ctx.settings)
-    beat = _Heartbeat(ctx, job_id, token)
+    beat = Heartbeat(ctx, job_id, token, _touch)
     beat.start()
     t0 = time.perf_counter()
     try:

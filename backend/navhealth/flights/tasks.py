@@ -155,17 +155,30 @@ def _touch(ctx: WorkerContext, job_id: str, token: str, **values: Any) -> bool:
         return res.rowcount == 1
 
 
-class _Heartbeat(threading.Thread):
-    def __init__(self, ctx: WorkerContext, job_id: str, token: str) -> None:
+class Heartbeat(threading.Thread):
+    """Refreshes a claimed job's heartbeat every ``heartbeat_s`` until stopped.
+
+    ``touch(ctx, job_id, token)`` writes it (the analysis jobs' :func:`_touch` by default;
+    the calibration jobs pass their own table's).
+    """
+
+    def __init__(
+        self,
+        ctx: WorkerContext,
+        job_id: str,
+        token: str,
+        touch: Callable[[WorkerContext, str, str], bool] | None = None,
+    ) -> None:
         super().__init__(name=f"heartbeat-{job_id}", daemon=True)
         self.ctx, self.job_id, self.token = ctx, job_id, token
+        self.touch = touch or _touch
         self.stopped = threading.Event()
 
     def run(self) -> None:
         while not self.stopped.wait(self.ctx.settings.heartbeat_s):
             try:
-                _touch(self.ctx, self.job_id, self.token)
-            except Exception:  # a busy database must not kill the analysis
+                self.touch(self.ctx, self.job_id, self.token)
+            except Exception:  # a busy database must not kill the job
                 log.warning("heartbeat of %s failed", self.job_id, exc_info=True)
 
 
@@ -337,7 +350,7 @@ def run_job(job_id: str, ctx: WorkerContext | None = None) -> str:
     token = claim(ctx, job_id)
     if token is None:
         return "skipped"
-    beat = _Heartbeat(ctx, job_id, token)
+    beat = Heartbeat(ctx, job_id, token)
     beat.start()
     try:
         try:
