@@ -70,6 +70,9 @@ class Settings(BaseSettings):
     #: once a calibration job has succeeded, re-analyse the flights judged while it was missing
     #: (their reports name the job), so that none keeps a verdict made under borrowed tolerances
     calibration_reanalyse: bool = True
+    #: once a unit's aircraft adopts a new model version, re-analyse the unit's stored flights
+    #: under it (after the version's first calibration when one is running; issue 15.4)
+    reprocess_on_adoption: bool = True
     #: signing key for session cookies and CSRF tokens (set it in production)
     secret_key: str = "dev-insecure-change-me"
     session_cookie: str = "navhealth_session"

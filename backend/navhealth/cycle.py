@@ -200,6 +200,7 @@ def _sensor_entry(
     return {
         "state": dec.state,
         "beta_S_max": ser.beta_s_max,
+        "beta_S_mean": ser.beta_s_mean,
         "F_S_max": ser.F_s_max,
         "first_violation_s": dec.first_violation_s,
         "onset_s": dec.onset_s,

@@ -217,6 +217,10 @@ class LocalRunner(CalibrationPool):
             self._release(job_id)
             if outcome.kind == "succeeded":  # an adopted model queues its calibrations
                 self._send_calibrations()
+                try:  # and the re-analyses of the unit's flights (as the sweeper would)
+                    tasks.sweep(self.sessions, self.settings, self.submit, skip=self.pending)
+                except Exception:
+                    log.exception("sending the re-analyses after identification %s failed", job_id)
             return
         left = [len(outcome.specs)]
         lost = [False]

@@ -165,6 +165,13 @@ def _reanalyse(ctx: WorkerContext, job_id: str) -> None:
         with ctx.sessions.begin() as s:
             job = s.get_one(CalibrationJob, job_id)
             flights = service.reanalyse_waiting(s, job=job, max_attempts=ctx.settings.max_attempts)
+            if job.trigger == "adopted" and job.aircraft_id and job.model_version_id:
+                from navhealth.flights.reanalysis import reanalyse_adopted
+
+                flights += reanalyse_adopted(
+                    s, org_id=job.org_id, aircraft_id=job.aircraft_id,
+                    version_id=job.model_version_id, settings=ctx.settings,
+                )  # fmt: skip
             if job.result is not None:
                 job.result = dict(job.result, reanalysed=flights)
     except Exception:  # the calibration stands; an engineer can reprocess the aircraft

@@ -1,16 +1,20 @@
 """The aircraft page's trend figures and prognosis sentences, in the page's language.
 
 Each sensor point is drawn as :mod:`.point_states` decides (its own F_S level, its relation);
-its hover text says the decision, its own level when that differs, and the relation
-("affected by accel_x", "secondary to accel_x"). The F_S tolerances are drawn on the F_S
-trend only: β_S max is a single-epoch maximum with no tolerance of its own (a healthy flight's
-β_S max is routinely above the F_S lines), so drawing them there would misstate it.
+its hover text says the decision, its own level when that differs, the relation
+("affected by accel_x", "secondary to accel_x") and the sensor model the flight was analysed
+under ("model v2"); a vertical mark labelled with the new model stands where it changes. The
+F_S tolerances are drawn on the F_S trend only: β_S max is a single-epoch maximum with no
+tolerance of its own (a healthy flight's β_S max is routinely above the F_S lines), so drawing
+them there would misstate it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
+
+from navhealth.fleet.model_marks import model_changes
 
 from .aircraft_queries import prognosis_text
 from .i18n import state_name, translator, word
@@ -47,9 +51,34 @@ def point_note(p: dict[str, Any], t: Callable[..., str], state: Callable[[str | 
     return " · ".join(parts)
 
 
+def model_label(p: Mapping[str, Any], t: Callable[..., str], lang: str) -> str | None:
+    """``model v2`` (an aircraft version), ``manifest model``, ``default model`` ... in the
+    page's language, or None for a point with no model recorded."""
+    if p.get("model_version") is not None:
+        return t("model_v", n=p["model_version"])
+    src = p.get("model_source")
+    return word(lang, "msrc_", src) if src else None
+
+
+def model_marks(
+    pts: Sequence[Mapping[str, Any]], t: Callable[..., str], lang: str
+) -> list[dict[str, Any]]:
+    """Vertical marks where the model changes along a trend (``model v2`` from there)."""
+    out = []
+    for c in model_changes(pts):
+        label = model_label(c, t, lang)
+        out.append({"hours": c["flight_hours"], "kind": "model", "label": label or ""})
+    return out
+
+
 def relation_text(rel: Relation | None, t: Callable[..., str]) -> str:
     """``affected by accel_x`` / ``secondary to accel_x`` in the page's language, or ``""``."""
     return t(rel.kind, other=rel.other) if rel is not None else ""
+
+
+def _with_model(note: str, p: Mapping[str, Any], t: Callable[..., str], lang: str) -> str:
+    label = model_label(p, t, lang)
+    return f"{note} · {label}" if label else note
 
 
 def aircraft_figures(view: dict[str, Any], lang: str) -> None:
@@ -92,7 +121,7 @@ def aircraft_figures(view: dict[str, Any], lang: str) -> None:
                 b = 3.0 * s["bias_sigma"]
                 band = (-b, b, t("band_bias"))
             for p in pts:
-                p["note"] = point_note(p, t, state)
+                p["note"] = _with_model(point_note(p, t, state), p, t, lang)
             figs[metric] = trend_figure(
                 pts,
                 title=f"{s['sensor']}: {t(title)}",
@@ -100,7 +129,7 @@ def aircraft_figures(view: dict[str, Any], lang: str) -> None:
                 xtitle=xtitle,
                 limits=limits,
                 band=band,
-                markers=marks,
+                markers=marks + model_marks(pts, t, lang),
                 state_names=names,
                 log_y=log_y and all((p["value"] or 0) > 0 for p in pts),
             )
@@ -117,13 +146,15 @@ def aircraft_figures(view: dict[str, Any], lang: str) -> None:
                 limits = [("failed", lim["eta2_N"])]
             elif metric == "beta_max" and "beta_gross" in lim:
                 limits = [(t("glitch_limit"), lim["beta_gross"])]
+            for p in pts:
+                p["note"] = _with_model(state(p.get("state")), p, t, lang)
             figs[metric] = trend_figure(
                 pts,
                 title=f"{c['channel']}: {t(title)}",
                 ytitle=t(ytitle),
                 xtitle=xtitle,
                 limits=limits,
-                markers=marker_labels(c["markers"]),
+                markers=marker_labels(c["markers"]) + model_marks(pts, t, lang),
                 state_names=names,
             )
         c["figures"] = figs

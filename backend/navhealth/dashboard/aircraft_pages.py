@@ -21,6 +21,7 @@ from .aircraft_figures import aircraft_figures
 from .aircraft_queries import aircraft_view
 from .fleet_queries import fleet_rows
 from .i18n import state_name, translator
+from .model_effect_words import effect_views
 from .report_words import advisory_text
 from .web import check_form, current_page, error_page, render, secure, to_login
 
@@ -54,6 +55,7 @@ def aircraft_page(tail: str, request: Request, session: deps.DbSession) -> Respo
     view = aircraft_view(session, aircraft=ac)
     aircraft_figures(view, page.lang)
     t = translator(page.lang)
+    view["effect_views"] = effect_views(view["effects"], t, page.lang)
     for a in view["advisories"]:
         a["text"] = advisory_text(a["text"], page.lang, lambda s: state_name(page.lang, s))
         for act in a["actions"]:

@@ -8,7 +8,10 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from navhealth.fleet import model_marks
 from navhealth.fleet import service as fleet
+from navhealth.fleet.model_effect import model_effects
+from navhealth.fleet.model_marks import point_model
 from navhealth.fleet.models import Aircraft, PooledIdentification, SensorModelVersion
 from navhealth.flights.models import (
     Advisory,
@@ -88,6 +91,8 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
                 Flight.status,
                 Flight.condition,
                 Flight.imu_serial,
+                Flight.model_version_id,
+                Flight.model_source,
             )
             .where(Flight.aircraft_id == aircraft.id)
             .order_by(Flight.start_utc, Flight.id),
@@ -98,6 +103,9 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
     total_hours = sum((f.duration_s or 0.0) for f in flights) / 3600.0
     # flight id -> (name, flight hours before it) once, not once per stored metric value
     info = {f.id: (f.flight_id, round(hours[f.id], 4)) for f in flights}
+    numbers = model_marks.version_numbers(session, aircraft_id=aircraft.id)
+    # the sensor model each flight was analysed under, shared by all its points (issue 15.4)
+    models = {f.id: point_model(f.model_version_id, f.model_source, numbers) for f in flights}
     verdicts = flight_verdicts(session, Flight.aircraft_id == aircraft.id)
     series: dict[tuple[str, str], list[dict[str, Any]]] = {}
     tolerances: dict[tuple[str, str], dict[str, float | None]] = {}
@@ -128,6 +136,7 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
                 "flight_hours": h,
                 "value": value,
                 "state": v.state if v else None,
+                **models.get(fid, {}),
             }
         )
     tau_series = [
@@ -232,6 +241,7 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
         "channels": channels,
         "advisories": advisories_of(session, aircraft=aircraft),
         "versions": model_versions(session, aircraft=aircraft),
+        "effects": model_effects(session, aircraft_id=aircraft.id),
         "pooled": pooled_of(session, aircraft=aircraft),
         "units": [
             {

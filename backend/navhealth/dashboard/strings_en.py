@@ -253,4 +253,28 @@ EN: dict[str, str | tuple[str, ...]] = {
     "empty_file": "empty file",
     "job_gone": "the flight was deleted",
     "via_api": "via the API",
+    # sensor-model versions on the trends and what a change did (issue 15.4)
+    "model_v": "model v{n}",
+    "msrc_aircraft": "aircraft model",
+    "msrc_manifest": "manifest model",
+    "msrc_default": "default model",
+    "msrc_explicit": "explicit model",
+    "model_effect": "What the model change did",
+    "effect_head": (
+        "{new} against {old}, on {flights} re-analysed: mean β_S closer to nominal 1 on "
+        "{closer} of {n} sensors"
+    ),
+    "effect_note": (
+        "Per sensor, over these flights: the mean of each flight's mean β_S (1 under a "
+        "correct model) and of its F_S maximum, as analysed under the earlier model "
+        "(before) and under the new one (after)."
+    ),
+    "beta_s_mean_col": "mean β_S: before → after",
+    "closer_col": "closer to 1",
+    "fs_max_col": "F_S max: before → after",
+    "closer_yes": "yes",
+    "closer_no": "no",
+    "fs_lower": "lower",
+    "fs_not_lower": "not lower",
+    "effect_none": "No flight has been re-analysed under a changed model yet.",
 }

@@ -33,7 +33,8 @@ AFFECTED_COLOUR = "#6a1b9a"
 INSUFFICIENT_COLOUR = "#78909c"
 CATEGORY_ORDER = ("serviceable", "degraded", "failed", "affected", "insufficient", None)
 CATEGORY_COLOURS = {"affected": AFFECTED_COLOUR, "insufficient": INSUFFICIENT_COLOUR}
-MARKER_COLOURS = {"replacement": "#37474f", "maintenance": "#00838f"}
+MARKER_COLOURS = {"replacement": "#37474f", "maintenance": "#00838f", "model": "#5e35b1"}
+MARKER_DASHES = {"replacement": "solid", "maintenance": "dashdot", "model": "dot"}
 
 
 def trend_figure(
@@ -64,7 +65,8 @@ def trend_figure(
     band : (lo, hi, label), optional
         A tolerance band (e.g. ±3σ of the model's bias): shaded, points outside all kept.
     markers : sequence of mapping
-        ``{"hours", "kind": "replacement" | "maintenance", "label"}``: vertical lines.
+        ``{"hours", "kind": "replacement" | "maintenance" | "model", "label"}``: vertical
+        lines (``model``: the sensor model the flights are analysed under changes there).
     state_names : mapping, optional
         Legend names of the categories (the three states and ``affected``, in the page's
         language); the key otherwise.
@@ -209,7 +211,7 @@ def trend_figure(
                 "line": {
                     "color": colour,
                     "width": 2,
-                    "dash": "solid" if m.get("kind") == "replacement" else "dashdot",
+                    "dash": MARKER_DASHES.get(str(m.get("kind")), "dashdot"),
                 },
             }
         )

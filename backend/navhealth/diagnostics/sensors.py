@@ -60,6 +60,13 @@ class SensorSeries:
         return float(self.beta_s[fin].max()) if fin.any() else None
 
     @property
+    def beta_s_mean(self) -> float | None:
+        """Mean beta_S over the testable epochs: 1 under a correct model (chi^2(1)); None when
+        never testable. What a model change moved toward nominal or not (issue 15.4)."""
+        fin = np.isfinite(self.beta_s)
+        return float(self.beta_s[fin].mean()) if fin.any() else None
+
+    @property
     def F_s_max(self) -> float | None:
         """Largest F_S over the flight (None when no window could be evaluated)."""
         fin = np.isfinite(self.F_s)

@@ -178,17 +178,20 @@ def _finish(
                     {sn: (result.model.identified or {}).get(sn) for sn in changed}
                 ),
             )
+        reprocessing: dict[str, Any] | None = None
         if version is not None:  # its tolerances, for the profiles the unit flies (issue 15.3)
             from navhealth.calibrations import service as calibrations
 
+            cal_jobs: list[Any] = []
             try:  # never at the cost of the adoption: the next flights queue them too
                 with s.begin_nested():
-                    calibrations.after_adoption(
+                    cal_jobs = calibrations.after_adoption(
                         s, org_id=job.org_id, serial=job.unit_serial, aircraft_id=job.aircraft_id,
                         model=result.model, model_version_id=version.id, settings=ctx.settings,
                     )  # fmt: skip
             except Exception:
                 log.exception("queueing the calibrations of job %s's model failed", job.id)
+            reprocessing = _reprocess(ctx, s, job, version.id, cal_jobs)
         job.model_version_id = version.id if version else None
         job.result = {
             "adopted": sorted(changed),
@@ -198,9 +201,36 @@ def _finish(
             "flights": [f.id for f in unit.healthy],
             "excluded": [f.id for f in unit.excluded],
             "model_version": version.version if version else None,
+            "reprocessing": reprocessing,
         }
         job.n_flights = len(unit.healthy)
     return True
+
+
+def _reprocess(
+    ctx: WorkerContext, s: Session, job: IdentificationJob, version_id: str, cal_jobs: list[Any]
+) -> dict[str, Any] | None:
+    """Re-analyse the unit's stored flights under the adopted version (issue 15.4): now, or,
+    while the version's own calibrations are running, once the first of them has succeeded
+    (:func:`navhealth.calibrations.tasks` re-analyses then), so no flight is analysed twice
+    for one adoption when one profile is flown."""
+    if not ctx.settings.reprocess_on_adoption:
+        return None
+    pending = [c.id for c in cal_jobs if c.status in ("queued", "running")]
+    if pending and all(c.model_version_id == version_id for c in cal_jobs if c.id in pending):
+        return {"after_calibration": pending, "flights": []}
+    from navhealth.flights.reanalysis import reanalyse_unit
+
+    try:
+        with s.begin_nested():
+            flights = reanalyse_unit(
+                s, org_id=job.org_id, aircraft_id=job.aircraft_id, serial=job.unit_serial,
+                version_id=version_id, max_attempts=ctx.settings.max_attempts,
+            )  # fmt: skip
+    except Exception:  # the adoption stands; an engineer can reprocess the aircraft
+        log.exception("queueing the re-analyses after identification %s failed", job.id)
+        return None
+    return {"after_calibration": [], "flights": flights}
 
 
 class _Heartbeat(threading.Thread):

@@ -18,7 +18,7 @@ from navhealth.flights.models import (
 from navhealth.flights.service import iso
 from navhealth.sensor_model import SENSORS
 
-from . import service
+from . import model_effect, model_marks, service
 from .models import Aircraft, PooledIdentification, SensorModelVersion
 
 
@@ -126,6 +126,8 @@ def trend(session: Session, *, aircraft: Aircraft, subject: str, metric: str) ->
             Flight.flight_id,
             Flight.imu_serial,
             FlightResult.state,
+            Flight.model_version_id,
+            Flight.model_source,
         )
         .join(Flight, Flight.id == MetricValue.flight_id)
         .outerjoin(
@@ -140,6 +142,7 @@ def trend(session: Session, *, aircraft: Aircraft, subject: str, metric: str) ->
         )
         .order_by(MetricValue.start_utc, MetricValue.flight_id)
     ).all()
+    numbers = model_marks.version_numbers(session, aircraft_id=aircraft.id)
     points = [
         {
             "flight": fid,
@@ -149,8 +152,10 @@ def trend(session: Session, *, aircraft: Aircraft, subject: str, metric: str) ->
             "value": value,
             "state": state,
             "unit_serial": serial,
+            # the sensor model the point was analysed under (issue 15.4)
+            **model_marks.point_model(version_id, source, numbers),
         }
-        for fid, start, value, name, serial, state in rows
+        for fid, start, value, name, serial, state, version_id, source in rows
     ]
     # only the two small parts of the latest report that hold tolerances, not the whole JSON
     latest = session.execute(
@@ -178,6 +183,7 @@ def trend(session: Session, *, aircraft: Aircraft, subject: str, metric: str) ->
         "tolerance_degraded": degraded,
         "points": points,
         "replacements": replacements,
+        "model_changes": model_marks.model_changes(points),
     }
 
 
@@ -218,6 +224,7 @@ def sensor_model_info(session: Session, *, aircraft: Aircraft, sensor: str) -> d
         .where(SensorModelVersion.aircraft_id == aircraft.id)
         .order_by(SensorModelVersion.version)
     )
+    effects = model_effect.model_effects(session, aircraft_id=aircraft.id)
     return {
         "tail": aircraft.tail,
         "sensor": sensor,
@@ -254,6 +261,15 @@ def sensor_model_info(session: Session, *, aircraft: Aircraft, sensor: str) -> d
                 "flight": v.created_from_flight_id,
                 "axis": (v.model.get(sensor.split("_")[0]) or {}).get(sensor.split("_")[1]),
                 "provenance": v.provenance,
+                # what the change did to this sensor on the flights re-analysed under it
+                "effect": [
+                    {
+                        "compared_with": c["compared_with"],
+                        "n_flights": c["n_flights"],
+                        **c["sensors"][sensor],
+                    }
+                    for c in effects.get(v.version, [])
+                ],
             }
             for v in versions
         ],

@@ -40,6 +40,21 @@ class TrendPoint(BaseModel):
     value: float | None
     state: str | None
     unit_serial: str | None
+    #: the aircraft's sensor-model version the flight was analysed under (None: not a version)
+    model_version: int | None = None
+    #: which model it was: aircraft (a version) | explicit | manifest | default
+    model_source: str | None = None
+
+
+class ModelChange(BaseModel):
+    """A point of the trend whose sensor model differs from the point before it."""
+
+    flight: str
+    flight_hours: float | None
+    model_version: int | None
+    model_source: str | None
+    previous_model_version: int | None
+    previous_model_source: str | None
 
 
 class TrendOut(BaseModel):
@@ -49,6 +64,7 @@ class TrendOut(BaseModel):
     tolerance: float | None
     points: list[TrendPoint]
     replacements: list[dict[str, Any]]
+    model_changes: list[ModelChange] = []
 
 
 class FlightPage(BaseModel):

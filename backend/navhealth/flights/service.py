@@ -377,6 +377,45 @@ def _relink_actions(
             session.expire(obj)
 
 
+def _keep_previous(
+    session: Session,
+    *,
+    flight: Flight,
+    report: dict[str, Any],
+    model_source: str,
+    model_version_id: str | None,
+) -> None:
+    """Put the replaced analysis's ``previous_analysis`` block into ``report`` (see
+    :mod:`navhealth.flights.previous`): its summary when the model changes, else the block it
+    kept itself."""
+    from navhealth.fleet.models import SensorModelVersion
+
+    from . import previous
+
+    old = session.get(FlightReport, flight.id)
+    if old is None or not isinstance(old.report, dict):
+        return
+    old_key = previous.model_key(flight.model_source, flight.model_version_id)
+    if old_key != previous.model_key(model_source, model_version_id):
+        version = (
+            session.get(SensorModelVersion, flight.model_version_id)
+            if flight.model_version_id
+            else None
+        )
+        block = previous.summary_of(
+            old.report,
+            model_source=flight.model_source,
+            model_version_id=flight.model_version_id,
+            model_version=version.version if version is not None else None,
+            analyzed_at=iso(flight.analyzed_at),
+            job_id=old.job_id,
+        )
+    else:
+        block = old.report.get("previous_analysis")
+    if isinstance(block, dict):
+        report["previous_analysis"] = block
+
+
 def store_results(
     session: Session,
     *,
@@ -390,6 +429,8 @@ def store_results(
     """Replace the flight's results with this analysis's (the caller's one transaction)."""
     from navhealth.flights import series as series_mod
 
+    _keep_previous(session, flight=flight, report=report, model_source=model_source,
+                   model_version_id=model_version_id)  # fmt: skip
     kept = _actions_to_relink(session, flight_id=flight.id)
     for table in (
         FlightReport,
