@@ -125,15 +125,57 @@ def test_cli_gives_the_same_model_from_the_same_files(identified, flight_files, 
         assert cli[kind][ax]["tau_s"] == pytest.approx(job["result"]["taus_s"][s], rel=0.01), s
 
 
+def _reprocessed(client, key, job, timeout=120.0) -> list[dict]:
+    """Wait until the adoption's re-analyses are stored: every flight of the unit analysed
+    under the adopted version (issue 15.4). Returns the flights."""
+    fids = job["result"]["reprocessing"]["flights"]
+    t0 = time.monotonic()
+    while True:
+        out = [client.get(f"/api/v1/flights/{f}", headers=auth(key)).json() for f in fids]
+        if all(f["status"] == "analyzed" and f["model_version"] == job["model_version"]
+               for f in out):  # fmt: skip
+            return out
+        assert time.monotonic() - t0 < timeout, out
+        time.sleep(0.3)
+
+
+def test_adoption_reanalyses_the_units_flights_and_the_trends_carry_the_versions(identified):
+    client, _, key, job, _, _ = identified
+    assert job["result"]["reprocessing"]["after_calibration"] == []
+    flights = _reprocessed(client, key, job)
+    assert len(flights) == 2 and {f["model_source"] for f in flights} == {"aircraft"}
+    trend = client.get(f"/api/v1/aircraft/{TAIL}/trends", headers=auth(key),
+                       params={"sensor": "accel_z", "metric": "beta_S_mean"}).json()  # fmt: skip
+    assert [p["model_version"] for p in trend["points"]] == [1, 1]
+    info = client.get(f"/api/v1/aircraft/{TAIL}/sensors/accel_z/model", headers=auth(key)).json()
+    (effect,) = info["versions"][-1]["effect"]
+    # compared with the analyses under the manifests' prior they replaced
+    assert effect["compared_with"] == {"model_version": None, "model_source": "manifest"}
+    assert effect["n_flights"] == 2 and effect["beta_S_mean"]["n_flights"] == 2
+    reports = [client.get(f"/api/v1/flights/{f['id']}/report", headers=auth(key)).json()
+               for f in flights]  # fmt: skip
+    before = [r["previous_analysis"]["sensors"]["accel_z"]["beta_S_mean"] for r in reports]
+    after = [r["sensors"]["accel_z"]["beta_S_mean"] for r in reports]
+    assert effect["beta_S_mean"]["before"] == pytest.approx(sum(before) / 2)
+    assert effect["beta_S_mean"]["after"] == pytest.approx(sum(after) / 2)
+    print(f"accel_z mean beta_S, prior -> adopted: {before} -> {after};"
+          f" closer to 1: {effect['closer_to_nominal']}")  # fmt: skip
+
+
 def test_a_second_pass_resumes_from_the_stored_curves(identified):
     client, _, key, job, _, _ = identified
-    t0 = time.perf_counter()
+    _reprocessed(client, key, job)  # its prior is the adopted model the flights now use
     r = client.post(f"/api/v1/units/{SERIAL}/identify", headers=auth(key))
     assert r.status_code == 202 and r.json()["id"] != job["id"]
+    second, _ = _wait_ident(client, key, r.json()["id"])
+    assert second["status"] == "succeeded", second
+    assert second["result"]["model_version"] is None  # the adopted model stands
+    t0 = time.perf_counter()
+    r = client.post(f"/api/v1/units/{SERIAL}/identify", headers=auth(key))
     again, _ = _wait_ident(client, key, r.json()["id"])
     # every curve it needs is stored: no flight re-filtered, the same taus, no new version
     assert again["status"] == "succeeded" and again["tasks_total"] == 0, again
-    assert again["result"]["taus_s"] == job["result"]["taus_s"]
+    assert again["result"]["taus_s"] == second["result"]["taus_s"]
     assert again["result"]["model_version"] is None
     assert time.perf_counter() - t0 < 30
 
@@ -200,7 +242,7 @@ def test_the_jobs_page_lists_the_identification_with_its_progress(identified):
     assert r.status_code == 303 and r.headers["location"] == "/jobs", r.text
     page = client.get("/jobs").text
     client.cookies.clear()
-    assert page.count("<td>engineer</td>") == 3  # the two API ones and the page's
+    assert page.count("<td>engineer</td>") == 4  # the three API ones and the page's
     table = page[page.index('id="identification-jobs-table"') :]
     assert job["id"] in table and SERIAL in table and "accel_z" in table
     assert f"{job['tasks_done']}/{job['tasks_total']}" in table and "100 %" in table
