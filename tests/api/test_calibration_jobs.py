@@ -386,6 +386,24 @@ def test_an_identification_that_adopts_a_model_queues_its_calibration(tmp_path, 
             )
             assert adopted.model_version_id == vid and adopted.status == "queued"
             assert adopted.model["accel"]["z"]["tau_s"] == body["result"]["taus_s"]["accel_z"]
+            # the unit's flights are re-analysed once that calibration has succeeded, not now
+            # (issue 15.4): what its success runs, here without the calibration's cost
+            assert body["result"]["reprocessing"] == {
+                "after_calibration": [adopted.id],
+                "flights": [],
+            }
+            from navhealth.flights.models import Flight, Job
+            from navhealth.flights.reanalysis import reanalyse_adopted
+
+            with sessions.begin() as s:
+                assert s.scalar(select(Job).where(Job.status == "queued")) is None
+                ac_id = s.scalars(select(Flight.aircraft_id)).first()
+                fids = reanalyse_adopted(
+                    s, org_id=adopted.org_id, aircraft_id=ac_id, version_id=vid,
+                    settings=settings,
+                )  # fmt: skip
+                assert len(fids) == 2 and len(s.scalars(select(Job).where(
+                    Job.status == "queued")).all()) == 2  # fmt: skip
     finally:
         sessions.kw["bind"].dispose()
         drop()
