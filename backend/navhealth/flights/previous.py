@@ -1,6 +1,6 @@
 """What a flight's analysis was under the model it used before (issue 15.4).
 
-Re-analysing a flight replaces its results (:func:`navhealth.flights.service.store_results`).
+Re-analysing a flight replaces its results (:func:`navhealth.flights.results.store_results`).
 When the new analysis runs under another sensor model than the one it replaces (a new model
 version of the aircraft, or its first one after the prior), the statistics of the replaced one
 that say what the change did are kept in the new report as ``previous_analysis``: the model it

@@ -4,7 +4,7 @@
 The jobs are queued without being sent (``dispatched_at`` unset): the runner's sweep sends
 them, as it does the re-analyses after a calibration. Each job analyses its flight with the
 aircraft's current version (:func:`navhealth.fleet.service.choose_model`), and
-:func:`navhealth.flights.service.store_results` keeps what the replaced analysis said under the
+:func:`navhealth.flights.results.store_results` keeps what the replaced analysis said under the
 old model (``previous_analysis``), from which the dashboard says what the change did.
 """
 
