@@ -91,6 +91,7 @@ def unit(tmp_path_factory):
         ids = [f.id for f in fl]
         ac_id = ac.id
     yield {
+        "settings": settings,
         "sessions": sessions,
         "org_id": org_id,
         "aircraft_id": ac_id,
@@ -249,3 +250,21 @@ def test_api_history_and_the_aircraft_page_say_what_the_change_did(unit):
     texts += [a["text"] for a in fig_ru["layout"]["annotations"]]
     assert "модель v2" in ev_ru[0]["head"]
     assert not [w for t in texts for w in english_words(f"<p>{t}</p>")]
+
+
+def test_the_aircraft_page_renders_the_comparison_in_both_languages(unit):
+    from fastapi.testclient import TestClient
+
+    from navhealth.main import create_app
+
+    from .helpers import login
+
+    with TestClient(create_app(unit["settings"])) as c:
+        login(c, "mv-engineer")
+        c.cookies.set("navhealth_lang", "en")
+        page = c.get(f"/aircraft/{TAIL}").text
+        assert "What the model change did" in page and "model v2 against model v1" in page
+        c.cookies.set("navhealth_lang", "ru")
+        page_ru = c.get(f"/aircraft/{TAIL}").text
+    assert "Что изменила смена модели" in page_ru and "модель v2 (после) и модель v1 (до)" in page_ru
+    assert english_words(page_ru) == []

@@ -92,6 +92,8 @@ def trend_csv(
             "value",
             "state",
             "unit_serial",
+            "model_version",
+            "model_source",
         ]
     )
     for p in data["points"]:
@@ -107,6 +109,8 @@ def trend_csv(
                 "" if p["value"] is None else repr(p["value"]),
                 p["state"] or "",
                 p["unit_serial"] or "",
+                "" if p.get("model_version") is None else p["model_version"],
+                p.get("model_source") or "",
             ]
         )
     fname = f"{tail}_{subject}_{metric}.csv".replace("/", "_")
