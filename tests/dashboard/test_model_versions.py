@@ -266,5 +266,7 @@ def test_the_aircraft_page_renders_the_comparison_in_both_languages(unit):
         assert "What the model change did" in page and "model v2 against model v1" in page
         c.cookies.set("navhealth_lang", "ru")
         page_ru = c.get(f"/aircraft/{TAIL}").text
-    assert "Что изменила смена модели" in page_ru and "модель v2 (после) и модель v1 (до)" in page_ru
+    assert "Что изменила смена модели" in page_ru
+    assert "модель v2 (после) и модель v1 (до)" in page_ru
     assert english_words(page_ru) == []
+
