@@ -269,4 +269,3 @@ def test_the_aircraft_page_renders_the_comparison_in_both_languages(unit):
     assert "Что изменила смена модели" in page_ru
     assert "модель v2 (после) и модель v1 (до)" in page_ru
     assert english_words(page_ru) == []
-
