@@ -79,7 +79,9 @@ def model_effects(session: Session, *, aircraft_id: str) -> dict[int, list[dict[
         )
         .order_by(Flight.start_utc, Flight.id)
     ).all()
-    prev = {fid: (numbers.get(vid), p) for fid, vid, p in rows if isinstance(p, dict)}
+    prev: dict[str, tuple[int | None, dict[str, Any]]] = {
+        str(fid): (numbers.get(str(vid)), p) for fid, vid, p in rows if isinstance(p, dict)
+    }
     if not prev:
         return {}
     now: dict[tuple[str, str, str], float] = {}
@@ -92,8 +94,8 @@ def model_effects(session: Session, *, aircraft_id: str) -> dict[int, list[dict[
             MetricValue.subject.in_(SENSORS),
         )
     ):
-        if fid in prev and _finite(value):
-            now[(fid, subject, metric)] = float(value)
+        if fid in prev and value is not None and _finite(value):
+            now[(str(fid), str(subject), str(metric))] = float(value)
     groups: dict[tuple[int | None, Any, Any], list[str]] = {}
     for fid, (version, block) in prev.items():
         key = (version, block.get("model_version"), block.get("model_source"))
@@ -109,7 +111,7 @@ def model_effects(session: Session, *, aircraft_id: str) -> dict[int, list[dict[
                 before = (prev[fid][1].get("sensors") or {}).get(sn) or {}
                 for m in COMPARED:
                     b, a = before.get(m), now.get((fid, sn, m))
-                    if _finite(b) and a is not None:
+                    if b is not None and _finite(b) and a is not None:
                         pairs[m].append((float(b), a))
             sensors[sn] = sensor_effect(pairs)
         out.setdefault(version, []).append(

@@ -40,8 +40,8 @@ def summary_of(
         if not isinstance(entry, dict) or "F_S_max" not in entry:
             continue  # the aiding units (gnss, baro) have no beta_S
         kept = {k: entry.get(k) for k in KEPT_FIELDS}
-        tol = entry.get("tolerances") if isinstance(entry.get("tolerances"), dict) else {}
-        kept["F_S_failed"] = tol.get("F_S_failed")
+        tol = entry.get("tolerances")
+        kept["F_S_failed"] = tol.get("F_S_failed") if isinstance(tol, dict) else None
         sensors[name] = kept
     return {
         "schema": SCHEMA,
