@@ -5,7 +5,8 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= var/demo
-# make test's worker processes (pytest-xdist): the suite is half waiting on servers and pools
+# make test's worker processes (pytest-xdist, one test file per worker: some files share state
+# between their tests through module fixtures); the suite is half waiting on servers and pools
 TEST_WORKERS ?= 2
 
 .PHONY: run test bench bench-pages validate validate-real lint install clean clean-numba e2e-deps e2e-deps-auto
@@ -44,7 +45,7 @@ e2e-deps-auto:
 test: $(STAMP) e2e-deps-auto
 	$(VENV)/bin/ruff check backend tests
 	$(VENV)/bin/lint-imports
-	@$(PY) -m pytest -q -n $(TEST_WORKERS) --dist worksteal --durations=25; rc=$$?; \
+	@$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25; rc=$$?; \
 	if [ ! -x /usr/bin/chromium ]; then echo; \
 	  echo "make test: the browser tests (tests/e2e) were SKIPPED: /usr/bin/chromium is absent."; \
 	  echo "make test: enable them with: sudo make e2e-deps"; fi; exit $$rc

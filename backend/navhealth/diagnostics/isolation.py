@@ -51,8 +51,12 @@ MAX_FAULTS = 3
 
 
 def innovation_loglik(rec: ForwardRecord) -> float:
-    """Gaussian log-likelihood of the recorded GNSS innovations, -1/2 sum(ln alpha + beta)."""
-    ok = rec.used[:, :6] == 1
+    """Gaussian log-likelihood of the recorded GNSS innovations, -1/2 sum(ln alpha + beta).
+
+    Innovations the filter rejected (robust weight 0, the ``reject`` mode) are left out: the
+    run's likelihood is that of the observations it used.
+    """
+    ok = (rec.used[:, :6] == 1) & (rec.weight[:, :6] > 0)
     alpha = rec.alpha[:, :6][ok]
     nu = rec.nu[:, :6][ok]
     return float(-0.5 * np.sum(np.log(alpha) + nu**2 / alpha))

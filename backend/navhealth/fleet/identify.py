@@ -25,6 +25,7 @@ from sqlalchemy.orm import Session
 from navhealth.db import after_commit, utcnow
 from navhealth.errors import NotFound
 from navhealth.flights.models import Flight, FlightReport
+from navhealth.identification.likelihood import LIKELIHOOD_METHOD
 from navhealth.sensor_model import SENSORS, SensorModel, default_model, parse_model
 
 from .models import Aircraft, IdentificationJob, PooledIdentification, TauCurveSet
@@ -36,8 +37,13 @@ ACTIVE = ("queued", "running")
 
 
 def filter_model_hash(model: SensorModel) -> str:
-    """Hash of what the filter uses of ``model`` (a tuned copy with the same taus hashes alike)."""
+    """Hash of what the filter uses of ``model`` (a tuned copy with the same taus hashes alike).
+
+    The likelihood method's version is part of it, so curves stored by an earlier method
+    (``likelihood.LIKELIHOOD_METHOD``) are recomputed, never pooled with today's.
+    """
     data = {k: v for k, v in model.to_dict().items() if k not in NON_FILTER_KEYS}
+    data["likelihood_method"] = LIKELIHOOD_METHOD
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 

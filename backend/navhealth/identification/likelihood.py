@@ -59,6 +59,10 @@ METHOD = "innovation-likelihood+wilks"
 #: 30 pooled flight-hours put tau 2-14 % low (ln tau off by up to 0.153, 3.3 of the Wilks
 #: sd; docs/validation.md), so the interval and the adoption rule carry this floor
 MODEL_SD_LN_TAU = 0.1
+#: the likelihood runs' definition (``refilter.likelihood_options``), part of the service's
+#: stored-curve key so that a change recomputes them: 2 = the exact filter, rejecting gross
+#: glitches only (1 kept the analysis' Huber weighting)
+LIKELIHOOD_METHOD = "exact-gross-reject/2"
 #: refinement nodes around a coarse maximum, in its sd of ln tau
 REFINE_STEPS = (-2.0, -1.0, 0.0, 1.0, 2.0)
 #: refine while the nodes bracketing the maximum are more than this many sd apart

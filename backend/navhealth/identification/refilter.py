@@ -3,8 +3,17 @@
 The evaluation behind :mod:`navhealth.identification.likelihood`: the flight is filtered once
 with the model and once more per sensor and grid value with that sensor's tau changed, the
 rest of the model held. Prior inflation is off, so every run is the same model-based filter
-and the curves compare like with like; the robust weighting stays as in the analysis (the
-likelihood uses the nominal innovation variances, as the isolation's does).
+and the curves compare like with like.
+
+The runs are the model's own Kalman filter, not the analysis' robust one: every innovation is
+used at full weight except gross glitches (beyond the ``BETA_GROSS`` limit, about 5.3 sigma:
+rejected, and left out of the sum), so the curve is the model's exact Gaussian likelihood.
+The analysis' Huber weighting (limit 2.29 sigma, about 2 % of healthy innovations
+down-weighted) is not a likelihood of any Gauss-Markov model: on 16 one-hour mid-grade
+flights with correctly modelled accelerometers (true tau 300 s = prior; seeds 71001-71016) it
+shortened the pooled tau of each accelerometer axis against the unweighted filter on the same
+flights: x 294 s vs 316 s, y 277 vs 297, z 311 vs 326 (ln ratio -0.071, -0.068, -0.046), the
+sign of the -2 ... -14 % the identification study saw (issue 15 item 6).
 """
 
 from __future__ import annotations
@@ -15,6 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from navhealth.diagnostics.channels import BETA_GROSS
 from navhealth.diagnostics.isolation import innovation_loglik
 from navhealth.estimation import FilterOptions, run_forward
 from navhealth.flightlog.log import FlightLog
@@ -25,6 +35,22 @@ from navhealth.identification.likelihood import (
     tau_grid,
 )
 from navhealth.sensor_model import SENSORS, SensorModel
+
+
+def likelihood_options(options: FilterOptions | None = None) -> FilterOptions:
+    """The analysis' filter settings made the model's exact filter for a likelihood run.
+
+    Prior inflation and covariance keeping off; the robust weighting replaced by rejection of
+    gross glitches only (``BETA_GROSS``), every other innovation at full weight
+    (:data:`~navhealth.identification.likelihood.LIKELIHOOD_METHOD` names this definition).
+    """
+    return replace(
+        options or FilterOptions(),
+        adaptive=False,
+        keep_covariance=False,
+        robust="reject",
+        huber_c=math.sqrt(BETA_GROSS),
+    )
 
 
 def flight_tau_likelihoods(
@@ -48,7 +74,7 @@ def flight_tau_likelihoods(
     sensors : sequence of str
         Names ``accel_x`` ... ``gyro_z``.
     options : FilterOptions, optional
-        The analysis' filter settings; prior inflation and covariance keeping are turned off.
+        The analysis' filter settings, made exact by :func:`likelihood_options`.
     factors : sequence of float
         Grid in factors of the prior tau (must include 1).
     taus : mapping, optional
@@ -67,7 +93,7 @@ def flight_tau_likelihoods(
     ValueError
         When a run diverges; the message names the sensor and tau.
     """
-    opts = replace(options or FilterOptions(), adaptive=False, keep_covariance=False)
+    opts = likelihood_options(options)
     if taus is not None:
         sensors = list(taus)
     unknown = [s for s in sensors if s not in SENSORS]
