@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= var/demo
 
-.PHONY: run test bench bench-pages validate validate-real lint install clean clean-numba e2e-deps e2e-deps-auto
+.PHONY: run test bench bench-pages validate validate-real soak lint install clean clean-numba e2e-deps e2e-deps-auto
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -66,6 +66,11 @@ validate: $(STAMP)
 ## validate-real: the cycle on the real logs in ../shared/data; rewrites docs/validation-real.md
 validate-real: $(STAMP)
 	$(PY) tests/validation_real/run.py --write docs/validation-real.md
+
+## soak: issue 16's statistical reliability runs (damaged-log corpus, load, kills; <= 30 min);
+## rewrites the generated part of docs/reliability.md (PostgreSQL too when 127.0.0.1:5432 answers)
+soak: $(STAMP)
+	$(PY) tests/soak/run.py --write docs/reliability.md
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check backend tests
