@@ -32,7 +32,7 @@ def run_reader(cases: list[Case], max_upload_bytes: int, progress) -> dict[str, 
     limits = for_upload(max_upload_bytes)
     outcomes: Counter[str] = Counter()
     unhandled: list[str] = []
-    peak = (0, "")
+    peaks: list[tuple[int, str]] = []
     slowest = (0.0, "")
     tmp = Path(tempfile.mkdtemp(prefix="soak-reader-"))
     t0 = time.monotonic()
@@ -54,14 +54,15 @@ def run_reader(cases: list[Case], max_upload_bytes: int, progress) -> dict[str, 
             unhandled.append(f"{c.key}: {type(exc).__name__}: {str(exc)[:80]}")
         dt = time.monotonic() - t
         slowest = max(slowest, (dt, c.key))
-        peak = max(peak, ((rss_kib(pid, "VmHWM") - before) // 1024, c.key))
+        peaks.append(((rss_kib(pid, "VmHWM") - before) // 1024, c.key))
         path.unlink()
         if n % 25 == 0:
             progress(f"reader {n}/{len(cases)} ({time.monotonic() - t0:.0f} s)")
     return {
         "outcomes": dict(outcomes),
         "unhandled": unhandled,
-        "peak_mib": peak,
+        "peak_mib": max(peaks),
+        "top_peaks": sorted(peaks, reverse=True)[:5],
         "slowest": slowest,
         "seconds": time.monotonic() - t0,
     }
@@ -99,7 +100,7 @@ def run_api(
         bad: list[str] = []
         expected_miss: list[str] = []
         confirmed: set[str] = set()
-        peak = (0, "")
+        peaks: list[tuple[int, str]] = []
         by_kind: dict[str, Counter[str]] = {}
         per_case: dict[str, str] = {}
         with httpx.Client(base_url=server.base, timeout=300) as client:
@@ -113,7 +114,7 @@ def run_api(
                 reset_peak(server.pid)
                 status, body = _upload(client, key, c)
                 hwm = rss_kib(server.pid, "VmHWM")
-                peak = max(peak, ((hwm - idle) // 1024, c.key))
+                peaks.append(((hwm - idle) // 1024, c.key))
                 statuses[str(status)] += 1
                 per_case[c.key] = (
                     f"{status} {str(body.get('problems') or body.get('detail') or '')[:100]}"
@@ -163,7 +164,8 @@ def run_api(
         "tracebacks": tracebacks,
         "idle_mib": idle / 1024,
         "end_mib": end_rss / 1024,
-        "peak_mib": peak,
+        "peak_mib": max(peaks),
+        "top_peaks": sorted(peaks, reverse=True)[:5],
         "start_s": start_s,
         "seconds": time.monotonic() - t0,
         "cases": per_case,

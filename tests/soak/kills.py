@@ -2,7 +2,7 @@
 
 One database and data directory per backend; each round starts ``navhealth serve`` (its
 start-up sweep removes crash leftovers older than ``orphan_grace_s``), runs 4 uploader
-threads of distinct ~0.8 MB v1 logs and SIGKILLs the server 1-4 s later, mid-upload. An
+threads of distinct ~0.8 MB v1 logs and SIGKILLs the server 1.5-5 s later, mid-upload. An
 upload counts as confirmed when its 202/200 answer arrived. After the last round a final
 server start sweeps; then: every confirmed flight has its row, its raw file and a job
 (0 lost), SQLite's ``PRAGMA integrity_check``, and no orphan left (raw files no flight
@@ -18,6 +18,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +41,7 @@ def run_kills(kind: str, rounds: int, workdir: Path, progress) -> dict[str, Any]
     variants = Variants(imu_hz=20.0)  # ~0.8 MB: several confirmed per round
     rng = random.Random(16)
     confirmed: set[str] = set()
+    answers: Counter[str] = Counter()
     lock = threading.Lock()
     sent = killed_mid = 0
     starts: list[float] = []
@@ -63,11 +65,14 @@ def run_kills(kind: str, rounds: int, workdir: Path, progress) -> dict[str, Any]
                         inflight[0] += 1
                     try:
                         r = c.post("/api/v1/flights", files={"file": ("k.zip", blob)}, headers=auth)
-                        if r.status_code in (200, 202):
-                            with lock:
+                        with lock:
+                            answers[str(r.status_code)] += 1
+                            if r.status_code in (200, 202):
                                 confirmed.add(r.json()["flight"])
-                    except httpx.HTTPError:
-                        return  # the server was killed under this upload
+                    except httpx.HTTPError as exc:
+                        with lock:  # ConnectError: sent after the kill; others: cut by it
+                            answers[type(exc).__name__] += 1
+                        return
                     finally:
                         with lock:
                             inflight[0] -= 1
@@ -75,7 +80,7 @@ def run_kills(kind: str, rounds: int, workdir: Path, progress) -> dict[str, Any]
         threads = [threading.Thread(target=uploader) for _ in range(4)]
         for t in threads:
             t.start()
-        time.sleep(rng.uniform(1.0, 4.0))
+        time.sleep(rng.uniform(1.5, 5.0))
         with lock:
             killed_mid += inflight[0]
         server.kill()
@@ -115,6 +120,7 @@ def run_kills(kind: str, rounds: int, workdir: Path, progress) -> dict[str, Any]
         "uploads_sent": sent,
         "killed_in_flight": killed_mid,
         "confirmed": len(confirmed),
+        "answers": dict(sorted(answers.items())),
         "lost": len(lost),
         "unreadable": len(unreadable),
         "rows": len(rows),

@@ -51,6 +51,29 @@ class Variants:
         return doc["flight_id"], _zip({**self.members, "manifest.json": json.dumps(doc).encode()})
 
 
+def _job_states(url: str) -> dict[str, Any]:
+    """Analysis jobs by status at the end, and the most frequent error of the failed ones."""
+    from sqlalchemy import text
+
+    from navhealth.db import make_engine
+
+    engine = make_engine(url)
+    try:
+        with engine.connect() as c:
+            states = dict(
+                c.execute(text("SELECT status, COUNT(*) FROM jobs GROUP BY status")).all()
+            )
+            errors = c.execute(
+                text(
+                    "SELECT error, COUNT(*) AS n FROM jobs WHERE status = 'failed' "
+                    "GROUP BY error ORDER BY n DESC"
+                )
+            ).all()
+    finally:
+        engine.dispose()
+    return {"states": states, "errors": [(str(e)[:160], n) for e, n in errors[:3]]}
+
+
 def _p(values: list[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else float("nan")
 
@@ -173,6 +196,7 @@ def run_load(
     finally:
         server.stop()
     tracebacks = server.tracebacks()
+    jobs = _job_states(url)
     drop()
     five = sum(n for s, n in {**up_status, **read_status}.items() if s.startswith("5"))
     failed = sum(n for s, n in up_status.items() if not s.startswith("2"))
@@ -203,6 +227,7 @@ def run_load(
         "rss_idle_max_mib": max(samples) / 1024,
         "jobs_after_load": health.get("jobs"),
         "jobs_after_idle": health_end.get("jobs"),
+        "job_states": jobs,
         "start_s": start_s,
         "seconds": time.monotonic() - t_all,
     }

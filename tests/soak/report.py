@@ -21,10 +21,17 @@ def _v(ok: bool) -> str:
 
 
 def _stamp(meta: dict[str, Any], r: dict[str, Any]) -> str:
+    la = r.get("loadavg")
+    load = (
+        f"; machine load average (1 min, other work included) {la['start']:.1f} at the start, "
+        f"{la['max']:.1f} at most, {la['end']:.1f} at the end"
+        if la
+        else ""
+    )
     return (
         f"_Run {meta['date']}, code {meta['rev']}, `{meta['command']}`"
         f"{' (--quick)' if meta['quick'] else ''}, {meta['cpus']} cores; section "
-        f"{r['seconds'] / 60:.1f} min (budget {r['budget'] / 60:.1f})._"
+        f"{r['seconds'] / 60:.1f} min (budget {r['budget'] / 60:.1f}){load}._"
     )
 
 
@@ -46,7 +53,12 @@ def corpus_text(r: dict[str, Any], meta: dict[str, Any]) -> str:
         f"{rd['outcomes']}; unhandled exceptions {len(rd['unhandled'])} "
         f"{_v(not rd['unhandled'])}; peak RSS above the case's start "
         f"{rd['peak_mib'][0]} MiB ({rd['peak_mib'][1]}); slowest case {rd['slowest'][0]:.1f} s "
-        f"({rd['slowest'][1]}); {rd['seconds']:.0f} s in all.",
+        f"({rd['slowest'][1]}); {rd['seconds']:.0f} s in all."
+        + (
+            " Largest peaks: " + ", ".join(f"{mib} MiB `{key}`" for mib, key in rd["top_peaks"])
+            if rd.get("top_peaks")
+            else ""
+        ),
     ]
     for u in rd["unhandled"][:10]:
         lines.append(f"  * unhandled: `{u}`")
@@ -77,6 +89,9 @@ def corpus_text(r: dict[str, Any], meta: dict[str, Any]) -> str:
             f"| {a['seconds']:.0f} s |"
         )
     for a in r["api"]:
+        top = ", ".join(f"{mib} MiB `{key}`" for mib, key in a.get("top_peaks", []))
+        if top:
+            lines.append(f"  * {a['kind']}: largest peaks above idle: {top}")
         for b in a["bad"][:10]:
             lines.append(f"  * {a['kind']}: `{b}`")
         for b in a["expected_miss"]:
@@ -123,7 +138,18 @@ def load_text(r: dict[str, Any], meta: dict[str, Any]) -> str:
             f"{_v(x['tracebacks'] == 0)} |",
             "",
             f"Job queue at the end of the load {x['jobs_after_load']}, after the idle "
-            f"{x['jobs_after_idle']} (the pool keeps analysing during the idle period).",
+            f"{x['jobs_after_idle']} (the pool keeps analysing during the idle period)"
+            + (
+                f"; analysis jobs by status when the server stopped {x['job_states']['states']}"
+                + (
+                    "; failures: " + "; ".join(f"{n} × `{e}`" for e, n in x["job_states"]["errors"])
+                    if x["job_states"]["errors"]
+                    else ""
+                )
+                if "job_states" in x
+                else ""
+            )
+            + ".",
         ]
         for e in x["errors"]:
             lines.append(f"  * `{e}`")
@@ -153,7 +179,7 @@ def kills_text(r: dict[str, Any], meta: dict[str, Any]) -> str:
         "",
         "Each round: `navhealth serve` started on the same database and data directory, 4 "
         "uploader threads of distinct ~0.8 MB v1 logs (600 s, 20 Hz IMU), SIGKILL of the server "
-        "1–4 s later "
+        "1.5–5 s later "
         "(`orphan_grace_s` 1 s so the start-up sweep of the next start acts); a final start "
         "sweeps, then the checks.",
         "",
@@ -174,6 +200,14 @@ def kills_text(r: dict[str, Any], meta: dict[str, Any]) -> str:
             f"| {x['orphan_raw']}, {x['orphan_temp']} {_v(orphans == 0)} | {x['tracebacks']} | "
             f"{x['start_s_median']:.1f} s | {x['seconds']:.0f} s |"
         )
+    lines.append("")
+    for x in r["runs"]:
+        if "answers" in x:
+            lines.append(
+                f"* {x['kind']}: answers and transport errors of every upload sent "
+                f"{x['answers']} (`ConnectError`: sent after a kill; `ReadError`, "
+                "`RemoteProtocolError`, `WriteError`: cut by it)"
+            )
     lines.append("")
     lines.append(
         "PostgreSQL has no `integrity_check`; there the row-level checks (every confirmed "

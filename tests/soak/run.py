@@ -26,6 +26,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -46,12 +47,35 @@ SECTIONS = ("corpus", "load", "kills")
 def plan(name: str, backends: list[str], quick: bool, idle_s: float) -> float:
     """Estimated seconds of a section on this 2-core machine (measured on the first runs)."""
     if name == "corpus":
-        return 60 + 30 + (25 if quick else 180) * len(backends)
+        return 60 + 30 + (25 if quick else 75) * len(backends)
     if name == "load":
         per = 130 if quick else 150 + idle_s + 70
         return per * len(backends) + (0 if quick else 60)
     rounds = {"sqlite": 30, "postgresql": 10}
-    return sum((3 if quick else rounds[b]) * 12 for b in backends) + (0 if quick else 80)
+    return sum((3 if quick else rounds[b]) * 13 for b in backends) + (0 if quick else 80)
+
+
+class LoadSampler:
+    """The machine's 1-minute load average every 5 s during a section (the machine is shared:
+    the figures are read with it)."""
+
+    def __init__(self) -> None:
+        self.samples = [os.getloadavg()[0]]
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(5.0):
+            self.samples.append(os.getloadavg()[0])
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(10)
+        self.samples.append(os.getloadavg()[0])
+
+    def summary(self) -> dict[str, float]:
+        return {"start": self.samples[0], "max": max(self.samples), "end": self.samples[-1]}
 
 
 def revision() -> str:
@@ -117,12 +141,16 @@ def main(argv: list[str] | None = None) -> int:
         def progress(msg: str, t0: float = t0) -> None:
             print(f"  [{time.monotonic() - t0:6.0f} s] {msg}", flush=True)
 
+        sampler = LoadSampler()
         try:
             results = SECTION_RUN[n](backends, workdir, progress, args)
         except Exception:  # noqa: BLE001 - report the section as failed, run the others
             traceback.print_exc()
             failed = True
             continue
+        finally:
+            sampler.stop()
+        results["loadavg"] = sampler.summary()
         took = time.monotonic() - t0
         results["seconds"] = took
         results["budget"] = budgets[n]
