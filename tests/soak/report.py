@@ -238,9 +238,10 @@ def merge(doc: str, blocks: dict[str, str], meta: dict[str, Any], total_s: float
     """``doc`` with its generated part rewritten: ``blocks`` replace their sections, the
     other sections' blocks already there are kept."""
     old: dict[str, str] = {}
-    if BEGIN in doc:
-        head, rest = doc.split(BEGIN, 1)
-        body, tail = rest.split(END, 1)
+    # the markers count only on lines of their own (prose may quote them)
+    found = re.search(rf"^{re.escape(BEGIN)}$(.*?)^{re.escape(END)}$", doc, re.S | re.M)
+    if found:
+        head, body, tail = doc[: found.start()], found.group(1), doc[found.end() :]
         for name in ORDER:
             m = re.search(rf"<!-- soak:{name} -->\n(.*?)\n<!-- /soak:{name} -->", body, re.S)
             if m:

@@ -21,3 +21,11 @@ def test_a_section_run_alone_replaces_its_block_and_keeps_the_others():
     assert "new" in second and "old" not in second and "### Soak 2\nkept" in second
     assert second.count(report.BEGIN) == 1 and second.count("## Not done (issue 16)") == 1
     assert second.index("### Soak 1") < second.index("### Soak 2")
+
+
+def test_markers_quoted_in_prose_are_not_the_generated_part():
+    doc = DOC.replace("text\n", f"quoted `{report.BEGIN}` and `{report.END}` here\n")
+    first = report.merge(doc, {"corpus": "### Soak 1\nold"}, META, 60.0)
+    second = report.merge(first, {"corpus": "### Soak 1\nnew"}, META, 30.0)
+    assert f"quoted `{report.BEGIN}` and `{report.END}` here\n" in second
+    assert "old" not in second and second.count("### Soak 1") == 1
