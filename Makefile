@@ -9,7 +9,7 @@ OUT ?= var/demo
 # between their tests through module fixtures); the suite is half waiting on servers and pools
 TEST_WORKERS ?= 2
 
-.PHONY: run test bench bench-pages validate validate-real lint install clean clean-numba e2e-deps e2e-deps-auto
+.PHONY: run test bench bench-pages validate validate-real soak lint install clean clean-numba e2e-deps e2e-deps-auto
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -69,6 +69,11 @@ validate: $(STAMP)
 ## validate-real: the cycle on the real logs in ../shared/data; rewrites docs/validation-real.md
 validate-real: $(STAMP)
 	$(PY) tests/validation_real/run.py --write docs/validation-real.md
+
+## soak: issue 16's statistical reliability runs (damaged-log corpus, load, kills; <= 30 min);
+## rewrites the generated part of docs/reliability.md (PostgreSQL too when 127.0.0.1:5432 answers)
+soak: $(STAMP)
+	$(PY) tests/soak/run.py --write docs/reliability.md
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check backend tests
