@@ -544,7 +544,10 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="SENSOR:KIND:START:MAG[:DUR]",
-        help="inject a fault, e.g. accel_x:step:500:20sigma (repeatable)",
+        help="inject a fault, e.g. accel_x:step:500:20sigma (repeatable). KIND: step, ramp "
+        "(MAG SI or Nsigma), noise (MAG a factor on the noise), stuck (no MAG), tau (MAG s, "
+        "IMU), spikes (GNSS/baro), scale (IMU: output times 1+MAG from START, MAG a fraction "
+        "or Nppm, e.g. gyro_z:scale:500:5000ppm); docs/simulation.md",
     )
     s.add_argument("--true-model", metavar="M.json", help="true sensor model (JSON or preset)")
     s.add_argument("--truth", action="store_true", help="add truth.csv")

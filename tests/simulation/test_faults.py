@@ -30,6 +30,8 @@ from navhealth.simulation.faults import (
         ("gyro_x:tau:0:1000", FaultSpec("gyro_x", "tau", 0.0, 1000.0, False, None)),
         ("baro:noise:5:3:20", FaultSpec("baro", "noise", 5.0, 3.0, False, 20.0)),
         (" accel_z:STEP:1:-2.5sigma ", FaultSpec("accel_z", "step", 1.0, -2.5, True, None)),
+        ("accel_x:scale:500:0.01", FaultSpec("accel_x", "scale", 500.0, 0.01, False, None)),
+        ("gyro_z:scale:5:-250ppm:60", FaultSpec("gyro_z", "scale", 5.0, -250e-6, False, 60.0)),
     ],
 )
 def test_parse_fault(text, expected):
@@ -47,7 +49,7 @@ def test_unknown_kind_message_names_the_fault_and_the_choices():
         parse_fault("accel_x:boom:500:1")
     assert str(err.value) == (
         "fault 'accel_x:boom:500:1': unknown kind 'boom'; "
-        "expected one of step, ramp, noise, stuck, spikes, tau"
+        "expected one of step, ramp, noise, stuck, spikes, tau, scale"
     )
 
 
@@ -69,6 +71,10 @@ def test_unknown_kind_message_names_the_fault_and_the_choices():
         ("gyro_x:tau:5:-3", "correlation time -3.0 must be > 0 s"),
         ("gyro_x:noise:5:2sigma", "dimensionless factor"),
         ("gyro_x:noise:5:-2", "noise factor -2.0 must be >= 0"),
+        ("gyro_x:scale:5:2sigma", "a fraction or ppm"),
+        ("gyro_x:scale:5:-1", "must be > -1"),
+        ("gyro_x:step:5:100ppm", "only a scale magnitude may be given in ppm"),
+        ("gnss_vel:scale:5:0.01", "kind 'scale' does not apply to gnss_vel"),
         ("accel_x:step", "expected SENSOR:KIND:START:MAG[:DURATION], got 2 parts"),
         ("accel_x:step:1:2:3:4", "got 6 parts"),
     ],

@@ -290,6 +290,34 @@ def test_stuck_freezes_the_output_at_start():
     )
 
 
+@pytest.mark.parametrize(
+    ("fault", "col", "factor"),
+    [("gyro_z:scale:7:0.01", 5, 1.01), ("accel_x:scale:7.003:-2500ppm:5", 0, 0.9975)],
+)
+def test_scale_multiplies_the_whole_output_after_start(fault, col, factor):
+    """Every increment whose mid-interval time is in the window is the fault-free one times
+    (1 + MAG), bit for bit up to the product's rounding; the others and other axes unchanged."""
+    base, hit = _pair(fault)
+    t_mid = TRAJ.t - 0.5 * DT
+    start = float(fault.split(":")[2])
+    end = start + float(fault.split(":")[4]) if fault.count(":") == 4 else np.inf
+    on = (t_mid >= start) & (t_mid < end)
+    assert on.any() and (~on).any()
+    y, y0 = inc(hit)[:, col], inc(base)[:, col]
+    np.testing.assert_array_equal(y[~on], y0[~on])
+    np.testing.assert_array_equal(y[on], y0[on] * factor)
+    others = [c for c in range(6) if c != col]
+    np.testing.assert_array_equal(inc(hit)[:, others], inc(base)[:, others])
+    # the truth error (y - u - white) / dt: f err0 + (f - 1) u / dt, f = 1 + MAG
+    err = np.hstack([hit.truth.accel_err, hit.truth.gyro_err])[:, col]
+    err0 = np.hstack([base.truth.accel_err, base.truth.gyro_err])[:, col]
+    ideal = ideal_inc(TRAJ)[:, col] / DT
+    np.testing.assert_allclose(
+        err[on], factor * err0[on] + (factor - 1.0) * ideal[on], rtol=1e-9, atol=1e-12
+    )
+    np.testing.assert_array_equal(err[~on], err0[~on])
+
+
 def test_tau_fault_changes_the_correlation_time():
     # mid-grade tau 300 s -> 0.2 s at 100 s: lag-1 correlation e^{-dt/0.2} = 0.951 afterwards
     traj = stand_in(30_001)

@@ -26,10 +26,14 @@ Kinds and magnitudes (SI, or ``Nsigma`` = N times the unit's model sigma, see
     sign per axis.
 ``tau``
     IMU only: the Gauss-Markov correlation time becomes MAG seconds (sigma kept).
+``scale``
+    IMU only: a scale-factor change, the axis' output (every error term included) is
+    multiplied by ``1 + MAG``; MAG is a fraction (``0.01``) or ``Nppm`` (``5000ppm`` = 0.005),
+    > -1; ``Nsigma`` is rejected.
 
 For an IMU axis, ``step`` and ``ramp`` are integrated exactly over each increment's interval
-``(t[k-1], t[k]]`` (:func:`interval_integral`); ``noise``, ``stuck`` and ``tau`` act on the
-increments whose mid-interval time ``t[k] - dt/2`` lies in the active window. GNSS and baro
+``(t[k-1], t[k]]`` (:func:`interval_integral`); ``noise``, ``scale``, ``stuck`` and ``tau`` act
+on the increments whose mid-interval time ``t[k] - dt/2`` lies in the active window. GNSS and baro
 faults act on epochs ``t`` in the window; GNSS faults apply to all three NED axes.
 """
 
@@ -48,6 +52,7 @@ FloatArray = NDArray[np.float64]
 __all__ = [
     "FAULT_KINDS",
     "FAULT_SENSORS",
+    "PPM",
     "SPIKES_DEFAULT_DURATION_S",
     "FaultSpec",
     "active_mask",
@@ -60,10 +65,12 @@ __all__ = [
 ]
 
 FAULT_SENSORS = (*SENSORS, "gnss_pos", "gnss_vel", "baro")
-FAULT_KINDS = ("step", "ramp", "noise", "stuck", "spikes", "tau")
+FAULT_KINDS = ("step", "ramp", "noise", "stuck", "spikes", "tau", "scale")
 SPIKES_DEFAULT_DURATION_S = 10.0
 
-_IMU_KINDS = ("step", "ramp", "noise", "stuck", "tau")
+_IMU_KINDS = ("step", "ramp", "noise", "stuck", "tau", "scale")
+#: the ``ppm`` suffix of a ``scale`` magnitude
+PPM = 1e-6
 _AIDING_KINDS = ("step", "ramp", "noise", "stuck", "spikes")
 
 
@@ -76,12 +83,12 @@ class FaultSpec:
     sensor : str
         ``accel_x`` … ``gyro_z``, ``gnss_pos``, ``gnss_vel`` or ``baro``.
     kind : str
-        ``step``, ``ramp``, ``noise``, ``stuck``, ``spikes`` or ``tau``.
+        ``step``, ``ramp``, ``noise``, ``stuck``, ``spikes``, ``tau`` or ``scale``.
     start_s : float
         Start time, seconds since ``start_utc``, >= 0.
     magnitude : float or None
-        Size in SI units, or the multiple of the model sigma when ``magnitude_in_sigma``;
-        None only for ``stuck``.
+        Size in SI units (``scale``: the fraction, ppm already converted), or the multiple of
+        the model sigma when ``magnitude_in_sigma``; None only for ``stuck``.
     magnitude_in_sigma : bool
         Whether ``magnitude`` counts model sigmas (``20sigma``).
     duration_s : float or None
@@ -145,13 +152,16 @@ def _check(spec: FaultSpec) -> str | None:
         return None
     if not math.isfinite(mag):
         return f"magnitude {mag!r} must be finite"
-    if spec.magnitude_in_sigma and spec.kind in ("noise", "tau"):
-        unit = "a dimensionless factor" if spec.kind == "noise" else "seconds"
+    if spec.magnitude_in_sigma and spec.kind in ("noise", "tau", "scale"):
+        unit = {"noise": "a dimensionless factor", "tau": "seconds",
+                "scale": "a fraction or ppm"}[spec.kind]  # fmt: skip
         return f"a {spec.kind!r} magnitude is {unit}, not a multiple of sigma"
     if spec.kind == "noise" and mag < 0:
         return f"noise factor {mag!r} must be >= 0"
     if spec.kind == "tau" and mag <= 0:
         return f"correlation time {mag!r} must be > 0 s"
+    if spec.kind == "scale" and mag <= -1:
+        return f"scale-factor change {mag!r} must be > -1 (the output times 1 + MAG > 0)"
     return None
 
 
@@ -159,7 +169,8 @@ def parse_fault(text: str) -> FaultSpec:
     """Parse ``SENSOR:KIND:START:MAG[:DURATION]`` (the CLI's ``--fault``).
 
     ``MAG`` is a number in SI units or ``Nsigma`` (N times the unit's model sigma); it may be
-    empty for ``stuck``. ``DURATION`` is in seconds.
+    empty for ``stuck``; a ``scale`` change is a fraction or ``Nppm`` (stored as the
+    fraction). ``DURATION`` is in seconds.
 
     Raises
     ------
@@ -187,10 +198,16 @@ def parse_fault(text: str) -> FaultSpec:
     in_sigma = False
     magnitude: float | None = None
     if mag_text:
+        per = 1.0
         if mag_text.lower().endswith("sigma"):
             in_sigma = True
             mag_text = mag_text[: -len("sigma")].strip()
-        magnitude = _number(mag_text, where, "magnitude")
+        elif mag_text.lower().endswith("ppm"):
+            if kind != "scale":
+                raise ValueError(f"{where}: only a scale magnitude may be given in ppm")
+            per = PPM
+            mag_text = mag_text[: -len("ppm")].strip()
+        magnitude = _number(mag_text, where, "magnitude") * per
     duration = _number(parts[4], where, "duration") if len(parts) > 4 and parts[4].strip() else None
     try:
         return FaultSpec(sensor, kind, start, magnitude, in_sigma, duration)

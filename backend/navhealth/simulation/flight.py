@@ -14,15 +14,18 @@ IMU, per axis ``i`` (accelerometer in m/s^2, gyro in rad/s), increment ``k`` ove
 factor (0 when the model has none), ``b_i ~ N(0, turn_on_bias_sigma)`` the turn-on bias (0 when
 none), ``mu_i`` the Gauss-Markov bias (``bias_sigma``, ``tau_s``; exact AR(1), stationary start)
 taken at mid-interval, ``D_k`` the exact interval integral of ``step``/``ramp`` faults,
-``n_i`` the noise density and ``m_k`` the ``noise``-fault factor (1 when none). ``stuck``
-faults then freeze ``y``. The mid-interval value stands for the interval mean of ``mu``: their
-difference has standard deviation about ``sigma sqrt(dt / (6 tau))``, under 0.3 % of sigma
-for dt = 0.01 s and tau >= 1 s.
+``n_i`` the noise density and ``m_k`` the ``noise``-fault factor (1 when none). A ``scale``
+fault then multiplies the whole ``y_k`` (and its white part) by ``1 + MAG`` on the increments
+whose mid-interval time is in its window, and ``stuck`` faults freeze ``y``. The
+mid-interval value stands for the interval mean of ``mu``: their difference has standard
+deviation about ``sigma sqrt(dt / (6 tau))``, under 0.3 % of sigma for dt = 0.01 s and
+tau >= 1 s.
 
 Truth ``accel_err`` / ``gyro_err`` (rad/s, m/s^2) at IMU epoch ``k`` is the non-white part of
 the error of increment ``k`` as a mean rate over its interval,
 ``(y_k - u_k - m_k n_i sqrt(dt) xi_k) / dt = s_i u_k / dt + b_i + mu_i + D_k / dt``: it includes
-the scale-factor contribution ``s_i * (true rate)``. On a ``stuck`` sample the error is
+the scale-factor contribution ``s_i * (true rate)``; a ``scale`` fault makes it
+``MAG * (true rate) + (1 + MAG) * (the other terms)``. On a ``stuck`` sample the error is
 ``(y_k - u_k) / dt`` whole (the frozen value carries the white noise of the sample it repeats).
 
 With ``imu_mismatch`` the truth departs from that model: the Gauss-Markov bias takes
@@ -386,6 +389,12 @@ def _imu(
             y += sf * u + (b0 + mu) * dt + white
             if extra is not None:
                 y += extra[:, i]
+        for f in faults:
+            if f.kind == "scale":  # the whole output, its errors included, times 1 + MAG
+                on = active_mask(f, t_mid)
+                factor = 1.0 + float(resolve_magnitude(f, model)[0])
+                y[on] *= factor
+                white[on] *= factor
         for f in faults:
             if f.kind == "stuck":
                 frozen = stuck_mask(f, t_mid)
