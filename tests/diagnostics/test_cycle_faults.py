@@ -50,12 +50,14 @@ def test_paper_case_accelerometer_step_is_localized(model):
 
 @pytest.mark.parametrize("sensor", SENSORS)
 def test_step_on_each_axis_is_localized(model, sensor):
-    """A 20-sigma step on any one IMU axis blames that axis and no other."""
+    """A 20-sigma step on any one IMU axis blames that axis and no other, as a step (not a
+    scale change, which on accel_z is nearly a bias)."""
     log = simulate_flight(duration_s=1200.0, seed=33, faults=[f"{sensor}:step:500:20sigma"])
     doc = analyze_flight(log, model).to_json()
     assert doc["summary"]["failed"] == [sensor], {
         s: (doc["sensors"][s]["state"], doc["sensors"][s]["F_S_max"]) for s in SENSORS
     }
+    assert doc["sensors"][sensor]["fault"]["kind"] == "step", doc["sensors"][sensor]["fault"]
     for other in SENSORS:
         if other != sensor and doc["sensors"][other]["state"] != "serviceable":
             pytest.fail(f"{other} is {doc['sensors'][other]['state']} for a {sensor} fault")

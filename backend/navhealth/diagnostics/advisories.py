@@ -1,8 +1,10 @@
 """Plain-language maintenance advisories for the units not serviceable (ALGORITHMS 7).
 
 The action follows the fault's kind when one was estimated (:mod:`hypotheses`): recalibrate
-for a bias step within :data:`RECALIBRATE_MAX_SIGMA`, replace for a stuck or noisier output, a
-drift or a larger step; for the GNSS and baro, check the antenna, cabling and receiver.
+for a bias step within :data:`RECALIBRATE_MAX_SIGMA` or a scale-factor change within the fault
+block's ``recalibrate_max_ppm`` (:func:`hypotheses.scale_recalibrate_max`), replace for a stuck
+or noisier output, a drift, a larger step or scale change; for the GNSS and baro, check the
+antenna, cabling and receiver.
 """
 
 from __future__ import annotations
@@ -40,16 +42,22 @@ def _fault_words(fault: dict[str, Any] | None) -> str:
         return f", a bias drifting at {mag:.3g} {unit}"
     if kind == "stuck":
         return f", its output stuck at {mag:.3g} {unit}"
+    if kind == "scale":
+        return f", its scale factor changed by {mag * 1e6:.0f} ppm ({100 * mag:.2g} %)"
     return f", its noise {mag:.2g} times the model's"
 
 
 def _fault_action(fault: dict[str, Any] | None) -> str | None:
-    """``recalibrate`` for a bias step within :data:`RECALIBRATE_MAX_SIGMA`, ``replace`` for a
-    stuck or noisier output, a drift or a bias beyond it; None without a fault block."""
+    """``recalibrate`` for a bias step within :data:`RECALIBRATE_MAX_SIGMA` or a scale-factor
+    change within ``recalibrate_max_ppm``, ``replace`` for a stuck or noisier output, a drift or
+    a bias or scale change beyond it; None without a fault block."""
     if not fault:
         return None
     sig = fault.get("magnitude_sigma")
     if fault["kind"] == "step" and sig is not None and abs(sig) <= RECALIBRATE_MAX_SIGMA:
+        return "recalibrate"
+    limit = fault.get("recalibrate_max_ppm")
+    if fault["kind"] == "scale" and limit is not None and abs(fault["magnitude"]) * 1e6 <= limit:
         return "recalibrate"
     return "replace"
 
@@ -100,10 +108,11 @@ def advisories(
             kind = _fault_words(d.fault)
             action = _fault_action(d.fault)
             if action == "recalibrate":
+                what = "scale factor" if (d.fault or {}).get("kind") == "scale" else "bias"
                 text = (
                     f"{word} {axis.upper()}{serial} {d.state}{when}{stat}{kind}: within the "
-                    "bias it can be calibrated for; recalibrate the IMU and watch its trend on "
-                    f"the next flights.{sec}{amb}"
+                    f"{what} it can be calibrated for; recalibrate the IMU and watch its trend "
+                    f"on the next flights.{sec}{amb}"
                 )
             elif d.state == "failed" or action == "replace":
                 text = (

@@ -1,17 +1,24 @@
 """Fault hypotheses on one IMU axis: kind, onset and magnitude, and the flight conditioned on it.
 
 A hypothesis says what the sensor's output error did: a bias ``step`` of free magnitude b
-from t0, a ``ramp`` r (t - t0), a ``stuck`` output (frozen from t0), or a ``noise`` increase
-by a factor. It is estimated from the flight, not assumed:
+from t0, a ``ramp`` r (t - t0), a ``scale``-factor change k (the output times 1 + k from t0),
+a ``stuck`` output (frozen from t0), or a ``noise`` increase by a factor. It is estimated from
+the flight, not assumed:
 
 * **stuck** and **noise** show in the raw output itself, whatever the coupling: a frozen
   output repeats one increment exactly (white noise never does, so a run of
   :data:`STUCK_MIN_S` of identical increments is the evidence), and a noisier one has a larger
   spread of second differences after the change than before (:func:`noise_change`).
-* **step** and **ramp** are fitted to the sensor's smoothed error estimate under a *tracking*
-  model that lets that one state follow a change of any plausible size (bias sigma x
-  :data:`TRACK_WIDEN`): a least-squares change-point fit of each shape over every onset
-  (:func:`fit_change`), the smaller residual choosing the shape. The fitted signal is then
+* **step**, **ramp** and **scale** are fitted to the sensor's smoothed error estimate under a
+  *tracking* model that lets that one state follow a change of any plausible size (bias sigma
+  x :data:`TRACK_WIDEN`): a least-squares change-point fit of each shape over every onset
+  (:func:`fit_change`, :func:`fit_scale`), the smallest residual choosing the shape. A scale
+  change's error is c y(t) after t0, ``y`` the measured output averaged over the filter
+  intervals (:func:`output_rate`) and ``c = k / (1 + k)`` (the output is (1 + k) times the
+  true signal): linear in c once t0 is fixed, like the other two. An accelerometer's output
+  holds gravity, so on the vertical axis a scale change looks mostly like a bias step (the
+  manoeuvres' load factor tells them apart), on the horizontal axes and the gyros it follows
+  the manoeuvres. The fitted signal is then
   removed from the recorded increments (:func:`correct_log`) and the flight re-filtered with
   the sensor's state only moderately wide (``WIDEN`` of :mod:`isolation`, to absorb the
   residual of the fit); the residual estimate refines the magnitude (one Newton step of the
@@ -68,6 +75,15 @@ ONSET_SEARCH_S = 30.0
 ONSET_STEP_S = 2.0
 #: least tail of the flight after an onset for a change-point fit [s]
 MIN_TAIL_S = 30.0
+#: the shapes fitted to the smoothed error estimate (they compete by the fit's residual)
+CHANGE_KINDS = ("step", "ramp", "scale")
+#: secant steps on a scale change's magnitude at a fixed onset (at most), and their tolerance
+#: (relative change of k): the conditioned run's state (WIDEN sigmas) follows only part of a
+#: residual that varies with the manoeuvres, so one refit recovers about a third of the
+#: residual's k (seed 33, gyro_z 1 %: 0.0085 -> 0.0089 against 0.01); the refit is linear in
+#: k, so a secant on (refit - k) finds the fixed point
+SCALE_SECANT_STEPS = 4
+SCALE_SECANT_RTOL = 1e-3
 
 _UNITS = {
     ("accel", "step"): "m/s^2",
@@ -78,6 +94,8 @@ _UNITS = {
     ("gyro", "stuck"): "rad/s",
     ("accel", "noise"): "1",
     ("gyro", "noise"): "1",
+    ("accel", "scale"): "1",
+    ("gyro", "scale"): "1",
     ("gnss", "step"): "m/s",
     ("gnss", "ramp"): "m/s",
 }
@@ -88,9 +106,11 @@ class FaultHypothesis:
     """One sensor's estimated fault and the flight filtered under it."""
 
     sensor: str
-    kind: str  #: step, ramp, stuck or noise
+    kind: str  #: step, ramp, scale, stuck or noise
     onset_s: float
-    magnitude: float  #: SI (see :attr:`unit`); a stuck output's frozen rate; a noise factor
+    #: SI (see :attr:`unit`); a stuck output's frozen rate; a noise factor; a scale change's
+    #: fraction k (output = (1 + k) x signal)
+    magnitude: float
     log: FlightLog  #: the flight with the fault's signal removed (as recorded for stuck, noise)
     model: SensorModel  #: the model that flight is filtered with
     record: ForwardRecord
@@ -122,6 +142,9 @@ class FaultHypothesis:
         sig = self.magnitude_sigma(model)
         if sig is not None:
             out["magnitude_sigma"] = sig
+        if self.kind == "scale":
+            out["magnitude_ppm"] = self.magnitude / PPM
+            out["recalibrate_max_ppm"] = scale_recalibrate_max(model, self.sensor) / PPM
         if self.channel is not None:
             out["channel"] = self.channel
             out["vector_ned"] = self.vector
@@ -130,6 +153,26 @@ class FaultHypothesis:
                 out["other_kind_loglik_gain"] = self.runner_up_gain
         out["loglik_gain"] = self.loglik_gain
         return out
+
+
+#: one part per million
+PPM = 1e-6
+#: a scale-factor change up to this fraction is a calibration matter when the model states no
+#: scale-factor sigma: 1000 ppm, the upper end of the scale-factor stability tactical and
+#: mid-grade IMUs are specified for (100-1000 ppm); larger changes call for replacement
+SCALE_RECALIBRATE_MAX = 1000 * PPM
+#: ... and this many of the model's scale-factor sigmas when it states one
+SCALE_RECALIBRATE_SIGMAS = 3.0
+
+
+def scale_recalibrate_max(model: SensorModel, sensor: str) -> float:
+    """Largest scale-factor change (fraction) that recalibration is advised for.
+
+    :data:`SCALE_RECALIBRATE_SIGMAS` x the axis' ``scale_factor_sigma`` when the model has one,
+    else :data:`SCALE_RECALIBRATE_MAX`.
+    """
+    sf = model.axis(sensor).scale_factor_sigma
+    return SCALE_RECALIBRATE_SIGMAS * sf if sf else SCALE_RECALIBRATE_MAX
 
 
 def widened(model: SensorModel, sensor: str, factor: float, tau_s: float) -> SensorModel:
@@ -251,11 +294,85 @@ def fit_change(
     return float(t[j]), float(mag[j]), float(sse[j])
 
 
-def fault_profile(t: FloatArray, kind: str, onset_s: float, magnitude: float) -> FloatArray:
-    """A step or ramp error at times ``t``."""
+def output_rate(log: FlightLog, sensor: str, t: FloatArray, span_s: float) -> FloatArray:
+    """The axis' measured output averaged over ``(t - span_s, t]`` (m/s^2 or rad/s).
+
+    The regressor of a scale change at the filter epochs ``t`` (``span_s`` the filter
+    interval): the increments' running sum interpolated at the interval ends, so an increment
+    straddling an end counts in proportion.
+    """
+    y = _axis_increments(log, sensor)
+    ti = np.asarray(log.imu.t, dtype=float)
+    dt = float(np.median(np.diff(ti)))
+    ends = np.concatenate([[ti[0] - dt], ti])
+    cum = np.concatenate([[0.0], np.cumsum(y)])
+    t = np.asarray(t, dtype=float)
+    return (np.interp(t, ends, cum) - np.interp(t - span_s, ends, cum)) / span_s
+
+
+def scale_curves(y: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Coefficient c and residual sum of squares of y = c x after t0 with the onset at each
+    sample (0 before); closed form from suffix sums, O(E)."""
+
+    def suffix(a: FloatArray) -> FloatArray:
+        return np.cumsum(a[::-1])[::-1]
+
+    sxy, sxx = suffix(x * y), suffix(x * x)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = np.where(sxx > 0, sxy / sxx, 0.0)
+    return c, float(np.sum(y * y)) - c * sxy
+
+
+def fit_scale(
+    t: FloatArray, y: FloatArray, x: FloatArray, *, onset_s: float | None = None
+) -> tuple[float, float, float]:
+    """Least-squares scale change: y = 0 before t0, then c x (``x`` the output, c = k/(1+k)).
+
+    Onsets as in :func:`fit_change`. Returns (t0, k, residual sum of squares), k the change of
+    the scale factor (the output is (1 + k) times the signal).
+    """
+    t, y, x = (np.asarray(a, dtype=float) for a in (t, y, x))
+    ok = np.isfinite(y) & np.isfinite(x)
+    t, y, x = t[ok], y[ok], x[ok]
+    c, sse = scale_curves(y, x)
+    if onset_s is not None:
+        j = min(int(np.searchsorted(t, onset_s)), len(t) - 1)
+    else:
+        valid = t <= t[-1] - MIN_TAIL_S
+        if not valid.any():
+            valid[:] = True
+        j = int(np.argmin(np.where(valid, sse, np.inf)))
+    cj = float(c[j])
+    return float(t[j]), cj / (1.0 - cj), float(sse[j])
+
+
+def fit_kind(
+    t: FloatArray,
+    y: FloatArray,
+    kind: str,
+    x: FloatArray | None = None,
+    *,
+    onset_s: float | None = None,
+) -> tuple[float, float, float]:
+    """:func:`fit_change` for a step or ramp, :func:`fit_scale` (regressor ``x``) for a scale."""
+    if kind == "scale":
+        if x is None:
+            raise ValueError("a scale change is fitted against the output: x is needed")
+        return fit_scale(t, y, x, onset_s=onset_s)
+    return fit_change(t, y, kind, onset_s=onset_s)
+
+
+def fault_profile(
+    t: FloatArray, kind: str, onset_s: float, magnitude: float, x: FloatArray | None = None
+) -> FloatArray:
+    """A step, ramp or scale (output ``x``, k = ``magnitude``) error at times ``t``."""
     after = t >= onset_s
     if kind == "step":
         return np.where(after, magnitude, 0.0)
+    if kind == "scale":
+        if x is None:
+            raise ValueError("a scale change's error is the output's: x is needed")
+        return np.where(after, magnitude / (1.0 + magnitude) * x, 0.0)
     return np.where(after, magnitude * (t - onset_s), 0.0)
 
 
@@ -275,14 +392,56 @@ def fault_signal_integral(
 def correct_log(
     log: FlightLog, sensor: str, kind: str, onset_s: float, magnitude: float
 ) -> FlightLog:
-    """The flight with a step or ramp error of one axis removed from its increments."""
+    """The flight with a step, ramp or scale error of one axis removed from its increments.
+
+    A scale change k divides the increments whose mid-interval time is at or after the onset
+    by 1 + k (the simulator's ``scale`` fault acts on the same increments).
+    """
     t = np.asarray(log.imu.t, dtype=float)
     dt = float(np.median(np.diff(t)))
     kind_s, axis = sensor.split("_")
     field = "dv" if kind_s == "accel" else "dtheta"
     data = np.array(getattr(log.imu, field), dtype=float, copy=True)
-    data[:, "xyz".index(axis)] -= fault_signal_integral(t, dt, kind, onset_s, magnitude)
+    col = "xyz".index(axis)
+    if kind == "scale":
+        data[t - 0.5 * dt >= onset_s, col] /= 1.0 + magnitude
+    else:
+        data[:, col] -= fault_signal_integral(t, dt, kind, onset_s, magnitude)
     return replace(log, imu=replace(log.imu, **{field: data}))
+
+
+def _scale_refit(
+    log: FlightLog, sensor: str, model: SensorModel, options: FilterOptions, t0: float, k: float
+) -> float:
+    """The scale change refitted at onset ``t0`` on the flight corrected by ``k``."""
+    s = SENSORS.index(sensor)
+    sm = smooth(run_forward(correct_log(log, sensor, "scale", t0, k), model, options))
+    x = output_rate(log, sensor, sm.t, options.filter_dt)
+    total = fault_profile(sm.t, "scale", t0, k, x) + sm.est[:, s]
+    return fit_scale(sm.t, total, x, onset_s=t0)[1]
+
+
+def scale_magnitude(
+    log: FlightLog, sensor: str, model: SensorModel, options: FilterOptions, t0: float, k: float
+) -> float:
+    """Fixed point of the scale refit at onset ``t0`` by secant steps from ``k``.
+
+    ``g(k) = refit(k) - k`` is linear in k (the filter is linear in the output's error), and
+    its root is the k whose removal leaves nothing of the shape to refit. At most
+    :data:`SCALE_SECANT_STEPS` steps; the magnitude is kept when a step is not finite.
+    """
+    k0, g0 = k, _scale_refit(log, sensor, model, options, t0, k) - k
+    k1 = k0 + g0
+    for _ in range(SCALE_SECANT_STEPS):
+        if not (math.isfinite(k1) and k1 > -1.0):
+            return k0
+        if abs(k1 - k0) <= SCALE_SECANT_RTOL * abs(k1):
+            return k1
+        g1 = _scale_refit(log, sensor, model, options, t0, k1) - k1
+        if g1 == g0:
+            return k1
+        k0, g0, k1 = k1, g1, k1 - g1 * (k1 - k0) / (g1 - g0)
+    return k1 if math.isfinite(k1) and k1 > -1.0 else k0
 
 
 def _track(
@@ -337,7 +496,9 @@ def estimate_hypothesis(
             sensor, "noise", noise[0], noise[1], log, hyp_model, rec, loglik(rec) - base_loglik
         )
     _, sm_t = _track(log, model, opts, sensor, TRACK_WIDEN)
-    fits = {k: fit_change(sm_t.t, sm_t.est[:, s], k) for k in ("step", "ramp")}
+    # the scale change's regressor: the recorded output (not the corrected one) on the epochs
+    x = output_rate(log, sensor, sm_t.t, options.filter_dt)
+    fits = {k: fit_kind(sm_t.t, sm_t.est[:, s], k, x) for k in CHANGE_KINDS}
     kind = min(fits, key=lambda k: fits[k][2])
     t0, mag, _ = fits[kind]
     # remove the fitted fault and keep a moderately wide state for the residual; the fitted
@@ -349,12 +510,15 @@ def estimate_hypothesis(
         fixed = correct_log(log, sensor, kind, t0, mag)
         rec = run_forward(fixed, hyp_model, opts)
         sm = smooth(rec)
-        total = fault_profile(sm.t, kind, t0, mag) + sm.est[:, s]
-        t1, mag1, _ = fit_change(sm.t, total, kind)
+        x = output_rate(log, sensor, sm.t, options.filter_dt)
+        total = fault_profile(sm.t, kind, t0, mag, x) + sm.est[:, s]
+        t1, mag1, _ = fit_kind(sm.t, total, kind, x)
         moved = abs(t1 - t0)
         t0, mag = t1, mag1
         if moved < 1.0:
             break
+    if kind == "scale":
+        mag = scale_magnitude(log, sensor, hyp_model, opts, t0, mag)
     fixed = correct_log(log, sensor, kind, t0, mag)
     rec = run_forward(fixed, hyp_model, opts)
     return FaultHypothesis(sensor, kind, t0, mag, fixed, hyp_model, rec, loglik(rec) - base_loglik)
@@ -369,7 +533,7 @@ def refine_onset(
     base_loglik: float,
     loglik: Any,
 ) -> FaultHypothesis:
-    """Move a step or ramp's onset to the innovation likelihood's maximum near it.
+    """Move a step, ramp or scale change's onset to the innovation likelihood's maximum near it.
 
     The change-point fit dates a gyro step late by up to tens of seconds (the smoothed
     estimate follows a slowly observed state with a lag), and the stretch left uncorrected
@@ -379,7 +543,7 @@ def refine_onset(
     refitted at the best onset. ``log`` and ``model`` are the flight and model the
     hypothesis was estimated on.
     """
-    if h.kind not in ("step", "ramp") or h.sensor not in SENSORS:
+    if h.kind not in CHANGE_KINDS or h.sensor not in SENSORS:
         return h
     s = SENSORS.index(h.sensor)
     opts = replace(options, keep_covariance=False)
@@ -401,7 +565,10 @@ def refine_onset(
     t0 = best[1]
     fixed = correct_log(log, h.sensor, h.kind, t0, h.magnitude)
     sm = smooth(run_forward(fixed, h.model, opts))
-    _, dmag, _ = fit_change(sm.t, sm.est[:, s], h.kind, onset_s=t0)
+    if h.kind == "scale":  # the refit's fixed point at the new onset
+        dmag = scale_magnitude(log, h.sensor, h.model, opts, t0, h.magnitude) - h.magnitude
+    else:
+        _, dmag, _ = fit_change(sm.t, sm.est[:, s], h.kind, onset_s=t0)
     mag = h.magnitude + (dmag if math.isfinite(dmag) and abs(dmag) < abs(h.magnitude) else 0.0)
     fixed = correct_log(log, h.sensor, h.kind, t0, mag)
     rec = run_forward(fixed, h.model, opts)
