@@ -18,11 +18,16 @@ the flight, not assumed:
   true signal): linear in c once t0 is fixed, like the other two. An accelerometer's output
   holds gravity, so on the vertical axis a scale change looks mostly like a bias step (the
   manoeuvres' load factor tells them apart), on the horizontal axes and the gyros it follows
-  the manoeuvres. The fitted signal is then
-  removed from the recorded increments (:func:`correct_log`) and the flight re-filtered with
-  the sensor's state only moderately wide (``WIDEN`` of :mod:`isolation`, to absorb the
-  residual of the fit); the residual estimate refines the magnitude (one Newton step of the
-  fit, which is linear in the magnitude once the onset is fixed).
+  the manoeuvres. A scale change makes no error while the signal is near zero, so its onset
+  is only known to within the quiet stretch before the first manoeuvre after it. The fitted
+  signal is then removed from the recorded increments (:func:`correct_log`; a scale change:
+  the increments after t0 divided by 1 + k) and the flight re-filtered with the sensor's
+  state only moderately wide (``WIDEN`` of :mod:`isolation`, to absorb the residual of the
+  fit); the residual estimate refines the magnitude (one Newton step of the fit, which is
+  linear in the magnitude once the onset is fixed; for a scale change, whose residual that
+  state follows only in part, a secant to the refit's fixed point, :func:`scale_magnitude`,
+  from the likelier of the first fit and one on a wider tracking run,
+  :data:`SCALE_TRACK_WIDEN`, and kept only when it raises the likelihood).
 
 The re-filtered flight is the flight *conditioned on the hypothesis*: its innovation
 log-likelihood against the current model's is the hypothesis's generalized likelihood ratio
@@ -84,6 +89,14 @@ CHANGE_KINDS = ("step", "ramp", "scale")
 #: k, so a secant on (refit - k) finds the fixed point
 SCALE_SECANT_STEPS = 4
 SCALE_SECANT_RTOL = 1e-3
+#: once the shapes' competition chose a scale change, a second first magnitude comes from a
+#: tracking run this wide (bias sigma multiples, tau TAU_TRACK_S), the likelier of the two
+#: starting the refits: a large scale change's error follows the manoeuvres, which the
+#: TRACK_WIDEN state follows only in part. gyro_z +1 % (seed 35): k 0.0022 from TRACK_WIDEN,
+#: 0.0096 from 1e4 (seed 33: 0.0079 and 0.0096); the secant from 0.0022 went astray (-0.0027,
+#: a likelihood loss of 2744 where k = 0.01 gains 5810). For 500 ppm on gyro_z (seed 33) the
+#: wide run alone was too noisy: accel_y and gyro_y were blamed
+SCALE_TRACK_WIDEN = 1e4
 
 _UNITS = {
     ("accel", "step"): "m/s^2",
@@ -506,6 +519,19 @@ def estimate_hypothesis(
     # the onset moves by less than a second: a misplaced onset of a large fault leaves an
     # uncorrected stretch whose attitude or velocity error smears into the coupled sensors
     hyp_model = widened(model, sensor, widen, tau_fault_s)
+    if kind == "scale":
+        # the wider run follows a large change, the narrower one resolves a small one: the
+        # flight corrected by each fit is filtered, and the likelier one starts the refits
+        _, sm_w = _track(log, model, opts, sensor, SCALE_TRACK_WIDEN)
+        wide = fit_scale(
+            sm_w.t, sm_w.est[:, s], output_rate(log, sensor, sm_w.t, options.filter_dt)
+        )
+        t0, mag = max(
+            ((t0, mag), (wide[0], wide[1])),
+            key=lambda c: loglik(
+                run_forward(correct_log(log, sensor, "scale", c[0], c[1]), hyp_model, opts)
+            ),
+        )
     for _ in range(REFINE_ITERATIONS):
         fixed = correct_log(log, sensor, kind, t0, mag)
         rec = run_forward(fixed, hyp_model, opts)
@@ -517,10 +543,14 @@ def estimate_hypothesis(
         t0, mag = t1, mag1
         if moved < 1.0:
             break
-    if kind == "scale":
-        mag = scale_magnitude(log, sensor, hyp_model, opts, t0, mag)
     fixed = correct_log(log, sensor, kind, t0, mag)
     rec = run_forward(fixed, hyp_model, opts)
+    if kind == "scale":  # the refit's fixed point, kept only when the likelihood agrees
+        k2 = scale_magnitude(log, sensor, hyp_model, opts, t0, mag)
+        fixed2 = correct_log(log, sensor, kind, t0, k2)
+        rec2 = run_forward(fixed2, hyp_model, opts)
+        if loglik(rec2) > loglik(rec):
+            mag, fixed, rec = k2, fixed2, rec2
     return FaultHypothesis(sensor, kind, t0, mag, fixed, hyp_model, rec, loglik(rec) - base_loglik)
 
 
