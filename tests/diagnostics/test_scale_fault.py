@@ -65,8 +65,8 @@ def test_fit_scale_matches_a_brute_force_least_squares():
 
 def test_horizontal_accelerometer_scale_change_is_named_and_sized(model):
     """accel_x scale +2 % at 500 s (its output: 0.36 m/s^2 mean, 0.86 m/s^2 spread on this
-    flight): accel_x failed with a scale fault of 2 % (measured 1.925 %) dated within 30 s
-    (500.4 s); 20000 ppm is beyond the recalibration bound (1000 ppm): replace."""
+    flight): accel_x failed with a scale fault of 2 % (measured 1.929 %) dated within 30 s
+    (500.8 s); 20000 ppm is beyond the recalibration bound (1000 ppm): replace."""
     log = simulate_flight(duration_s=1200.0, seed=33, faults=["accel_x:scale:500:0.02"])
     doc = analyze_flight(log, model).to_json()
     assert doc["summary"]["failed"] == ["accel_x"], _states(doc)
