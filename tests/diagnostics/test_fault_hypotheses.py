@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from navhealth.cycle import analyze_flight
-from navhealth.diagnostics.gnss_hypotheses import GNSS_DRIFT_MIN_MPS, correct_gnss, gnss_drift
-from navhealth.diagnostics.hypotheses import (
+from navhealth.diagnostics.fault_shapes import (
     correct_log,
     fault_signal_integral,
     fit_change,
     noise_change,
     stuck_onset,
 )
+from navhealth.diagnostics.gnss_hypotheses import GNSS_DRIFT_MIN_MPS, correct_gnss, gnss_drift
 from navhealth.sensor_model import SENSORS, default_model
 from navhealth.simulation import simulate_flight
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from navhealth.cycle import analyze_flight
-from navhealth.diagnostics.hypotheses import correct_log, fit_scale, output_rate
+from navhealth.diagnostics.fault_shapes import correct_log, fit_scale, output_rate
 from navhealth.sensor_model import SENSORS, default_model
 from navhealth.simulation import simulate_flight
 

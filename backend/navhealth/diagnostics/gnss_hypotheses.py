@@ -25,7 +25,8 @@ from navhealth.flightlog.log import FlightLog
 from navhealth.kinematics.earth import radii
 from navhealth.sensor_model import SensorModel
 
-from .hypotheses import MIN_TAIL_S, FaultHypothesis, change_curves
+from .fault_shapes import MIN_TAIL_S, change_curves
+from .hypotheses import FaultHypothesis
 
 FloatArray = NDArray[np.float64]
 
