@@ -8,11 +8,12 @@ from studies import (
     false_alarms_by_rate,
     glitches,
     identification,
+    prognosis,
     sensitivity,
 )
 
 STUDIES = {
     m.NAME: m
     for m in (consistency, accuracy, false_alarms, false_alarms_by_rate, failure_case,
-              sensitivity, glitches, identification)
+              sensitivity, glitches, identification, prognosis)
 }  # fmt: skip
