@@ -170,6 +170,7 @@ def _score(unit: dict[str, Any], flights: list[dict[str, Any]]) -> dict[str, Any
         "est_err_sd": float(np.std(est - tru, ddof=1)) if est.size > 1 else math.nan,
         "gm_sd": float(np.std(tru - line, ddof=1)) if est.size > 1 else math.nan,
         "resid_sd": resid_sd, "gain": gain,
+        "line_rms": float(np.sqrt(np.mean((est - line) ** 2))) if est.size else math.nan,
         "est_err_mean": float(np.mean(est - tru)) if est.size else math.nan,
     }  # fmt: skip
     return out
@@ -193,7 +194,8 @@ def _group(scores: list[dict[str, Any]], label: str) -> tuple:
             float(np.median(errs)) if errs else None,
             float(np.median([s["err"] for s in tl])) if tl else None,
             float(np.median([s["true_left"] for s in tl])) if tl else None,
-            med("gain"), med("est_err_sd"), med("gm_sd"), med("resid_sd"))  # fmt: skip
+            med("gain"), med("est_err_sd"), med("gm_sd"), med("resid_sd"),
+            med("line_rms"))  # fmt: skip
 
 
 def run(ctx: Context) -> Section:
@@ -261,7 +263,8 @@ def run(ctx: Context) -> Section:
         "per-flight estimate on the flight's true mean bias (1: unbiased), *estimate error "
         "sd* = sd of estimate − true mean, *bias scatter sd* = sd of the true flight mean "
         "about the ageing line (the Gauss-Markov part), *residual sd* = scatter of the points "
-        "about the fitted line (what the interval is built from); medians over units.",
+        "about the fitted line (what the interval is built from), *scatter about the true "
+        "line* = RMS of estimate − ageing line at mid-flight; medians over units.",
         "",
         table(
             [
@@ -280,6 +283,7 @@ def run(ctx: Context) -> Section:
                 "median estimate error sd",
                 "median bias scatter sd",
                 "median residual sd",
+                "median scatter about the true line",
             ],
             rows,
         ),  # fmt: skip
@@ -312,11 +316,13 @@ def run(ctx: Context) -> Section:
             f"{gain:.2f} and an error sd of {est_sd:.2f} sigma, beside a flight-to-flight "
             f"bias scatter of {gm_sd:.2f} sigma; the fit's residual sd is {res_sd:.2f} sigma."
         )
-        expected = math.hypot(est_sd, gm_sd)
+        line_rms = diag[15]
+        ratio = res_sd / line_rms
+        scale = "close to" if abs(ratio - 1) < 0.2 else "below" if ratio < 1 else "above"
         prose.append(
-            f"Independent errors of those sizes would scatter the points by {expected:.2f} "
-            f"sigma about the line, {'close to' if abs(res_sd / expected - 1) < 0.2 else 'unlike'}"
-            " the residual sd the interval is built from."
+            f"About the true ageing line the points scatter by {line_rms:.2f} sigma (median "
+            f"RMS), so the interval's scale (the residual sd) is {scale} the points' actual "
+            "scatter."
         )
         for r in rows[1:]:
             if not r[2] or r[6] == "–":
