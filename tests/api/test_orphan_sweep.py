@@ -48,6 +48,7 @@ def test_reused_file_gets_a_fresh_grace_period(tmp_path):
     """A crash left the file; a new upload of the same content re-uses it before its row
     commits: commit() refreshes the mtime, so the sweep leaves it alone."""
     import asyncio
+    from concurrent.futures import ThreadPoolExecutor
 
     store = RawStore(tmp_path)
     orphan = _raw(store, b"same content")
@@ -56,7 +57,9 @@ def test_reused_file_gets_a_fresh_grace_period(tmp_path):
     async def chunks():
         yield b"same content"
 
-    up = asyncio.run(store.receive(chunks(), limit=1 << 20))
+    # in a thread of its own: the test's thread may already run a loop (another file's fixture)
+    with ThreadPoolExecutor(1) as pool:
+        up = pool.submit(asyncio.run, store.receive(chunks(), limit=1 << 20)).result()
     assert store.commit(up).created is False
     assert store.sweep_orphans(set, older_than_s=HOUR) == (0, 0)
     assert orphan.exists()

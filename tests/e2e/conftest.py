@@ -38,7 +38,10 @@ def _need(ok: bool, reason: str) -> None:
     pytest.skip(reason)
 
 
-@pytest.fixture(scope="session")
+# module scope, not session: Playwright's sync API keeps an event loop running in the thread
+# while it is open, and under pytest-xdist the worker goes on to other files (asyncio.run()
+# there would fail with "cannot be called from a running event loop")
+@pytest.fixture(scope="module")
 def browser():
     _need(Path(CHROMIUM).is_file(), f"{CHROMIUM} is absent: `apt-get install chromium`")
     try:
@@ -57,7 +60,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def server(tmp_path_factory, browser):
     tmp = tmp_path_factory.mktemp("e2e")
     settings = settings_for(tmp)
