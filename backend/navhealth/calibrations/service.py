@@ -266,7 +266,8 @@ def reanalyse_waiting(session: Session, *, job: CalibrationJob, max_attempts: in
     The jobs are left for the runner's sweep to send (``dispatched_at`` unset). Returns the
     flight ids.
     """
-    from navhealth.flights.models import Flight, FlightReport, Job
+    from navhealth.flights.models import Flight, FlightReport
+    from navhealth.flights.reanalysis import queue_unsent
 
     waited = FlightReport.report[("tolerances", "source", "calibration_job", "id")].as_string()
     flights = session.scalars(
@@ -275,22 +276,7 @@ def reanalyse_waiting(session: Session, *, job: CalibrationJob, max_attempts: in
         .where(Flight.org_id == job.org_id, waited == job.id)
         .order_by(Flight.start_utc, Flight.id)
     ).all()
-    out = []
-    for flight in flights:
-        busy = session.scalar(
-            select(Job.id).where(Job.flight_id == flight.id, Job.status.in_(ACTIVE))
-        )
-        if busy is not None:
-            continue
-        session.add(
-            Job(
-                org_id=flight.org_id, flight_id=flight.id, max_attempts=max_attempts, stage="queued"
-            )
-        )
-        flight.status = "queued"
-        out.append(flight.id)
-    session.flush()
-    return out
+    return queue_unsent(session, flights, max_attempts)
 
 
 def send_new(sessions: sessionmaker[Session], dispatch: Callable[[str], None]) -> list[str]:

@@ -9,7 +9,7 @@ version). Trend points carry both (``model_version``: the version number or None
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from sqlalchemy import select
@@ -62,13 +62,3 @@ def model_changes(points: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
             )
         before = key
     return out
-
-
-def distinct_models(points: Iterable[Mapping[str, Any]]) -> list[tuple[Any, Any]]:
-    """The ``(model_version, model_source)`` pairs of ``points`` in order of appearance."""
-    seen: list[tuple[Any, Any]] = []
-    for p in points:
-        key = (p.get("model_version"), p.get("model_source"))
-        if key[1] is not None and key not in seen:
-            seen.append(key)
-    return seen

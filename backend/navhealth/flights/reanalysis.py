@@ -10,6 +10,7 @@ old model (``previous_analysis``), from which the dashboard says what the change
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 from sqlalchemy import or_, select
@@ -49,7 +50,12 @@ def reanalyse_unit(
         .order_by(Flight.start_utc, Flight.id)
     ).all()
     # JSON None may be stored as JSON null, not SQL NULL: tested here, not in the query
-    flights = [f for f in flights if f.explicit_model is None]
+    return queue_unsent(session, [f for f in flights if f.explicit_model is None], max_attempts)
+
+
+def queue_unsent(session: Session, flights: Sequence[Flight], max_attempts: int) -> list[str]:
+    """A queued analysis job for each of ``flights`` that has none queued or running, left for
+    the runner's sweep to send (``dispatched_at`` unset); returns their ids in order."""
     busy = set(
         session.scalars(
             select(Job.flight_id).where(
@@ -61,9 +67,11 @@ def reanalyse_unit(
     for flight in flights:
         if flight.id in busy:
             continue
-        job = Job(org_id=flight.org_id, flight_id=flight.id, max_attempts=max_attempts)
-        job.stage = "queued"
-        session.add(job)
+        session.add(
+            Job(
+                org_id=flight.org_id, flight_id=flight.id, max_attempts=max_attempts, stage="queued"
+            )
+        )
         flight.status = "queued"
         out.append(flight.id)
     session.flush()
