@@ -2,7 +2,7 @@
 
 The analysis down-weights innovations beyond 2.29 sigma (Huber); a likelihood computed with
 that weighting is not the likelihood of any Gauss-Markov model, and it moved the pooled tau of
-correctly modelled accelerometers by 5-7 % (refilter's docstring). The re-filter instead
+correctly modelled accelerometers by 4.6-7.1 % (refilter's docstring). The re-filter instead
 uses every innovation at full weight and rejects only gross glitches, so:
 
 * on a flight without gross errors its curve equals the unweighted filter's (``robust="none"``)
