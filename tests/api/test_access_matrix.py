@@ -131,6 +131,7 @@ RULES: dict[tuple[str, str], Rule] = {
     ("POST", "/aircraft/{tail}/advisories/{advisory_id}"): Rule(
         "page", "acknowledge", scoped=True, form=True
     ),
+    ("GET", "/units/{serial}"): PAGE,
     ("POST", "/aircraft/{tail}/units/{serial}/identify"): Rule(
         "page", "reprocess", scoped=True, form=True
     ),

@@ -139,6 +139,47 @@ def test_action_without_a_matching_advisory_stays_on_its_flight(client, settings
     assert listed["advisory"] is None and listed["sensor"] == adv.sensor
 
 
+def test_reanalysis_keeps_a_model_updated_advisory_and_its_action(client, settings):
+    """A ``model_updated`` advisory is the service's, not the analysis's: a re-analysis of its
+    flight keeps it (same id) with its action still linked, and replaces only the others."""
+    from navhealth.flights import service
+    from navhealth.flights.models import Advisory, AdvisoryAction, Flight
+
+    tail = f"EM-{secrets.token_hex(2)}"
+    _, key = make_org(settings.database_url)
+    r = upload(client, key, faulty_zip(tail))
+    flight_id = r.json()["flight"]
+    assert wait_job(client, key, r.json()["job"])["status"] == "succeeded"
+    analysis_ids = {a.id for a in _advisories(settings.database_url, flight_id)}
+    assert analysis_ids
+    engine = make_engine(settings.database_url)
+    try:
+        sessions = make_sessionmaker(engine)
+        with sessions.begin() as s:
+            upd = Advisory(flight_id=flight_id, sensor="accel_x", severity="info", text="m",
+                           data={"kind": "model_updated", "state": None, "version": 2})  # fmt: skip
+            s.add(upd)
+            s.flush()
+            upd_id = upd.id
+            s.add(AdvisoryAction(advisory_id=upd_id, kind="acknowledge", note="model seen"))
+        with sessions.begin() as s:
+            flight = s.get_one(Flight, flight_id)
+            report = dict(service.get_report(s, org_id=flight.org_id, flight_id=flight_id))
+            service.store_results(
+                s, flight=flight, job=service.latest_job(s, flight_id=flight_id), report=report,
+                series=None, model_source="test", model_version_id=None,
+            )  # fmt: skip
+        with sessions() as s:
+            (act,) = s.scalars(select(AdvisoryAction).where(AdvisoryAction.flight_id == flight_id))
+            assert act.advisory_id == upd_id and act.relinked_at is None
+    finally:
+        engine.dispose()
+    after = {a.id: a for a in _advisories(settings.database_url, flight_id)}
+    assert upd_id in after and after[upd_id].data["kind"] == "model_updated"
+    rest = set(after) - {upd_id}
+    assert rest and rest.isdisjoint(analysis_ids)  # the analysis's own advisories replaced
+
+
 def test_migration_0003_backfills_existing_actions(tmp_path):
     """Actions recorded before 0003 get their flight, sensor and advisory snapshot."""
     from datetime import datetime

@@ -246,3 +246,73 @@ def test_the_jobs_page_lists_the_identification_with_its_progress(identified):
     table = page[page.index('id="identification-jobs-table"') :]
     assert job["id"] in table and SERIAL in table and "accel_z" in table
     assert f"{job['tasks_done']}/{job['tasks_total']}" in table and "100 %" in table
+
+
+def test_adoption_is_announced_as_a_model_updated_advisory_that_reanalysis_keeps(identified):
+    """Issue 15.5: the adoption puts a ``model_updated`` advisory per adopted sensor on the
+    unit's latest healthy flight; the re-analyses the adoption queues (that flight among them)
+    keep it, so an engineer can acknowledge it in the advisory lifecycle."""
+    from navhealth.flights.models import Advisory, Flight
+
+    client, settings, key, job, _, _ = identified
+    _reprocessed(client, key, job)  # the flight it sits on has been re-analysed since
+    engine = make_engine(settings.database_url)
+    try:
+        with make_sessionmaker(engine)() as s:
+            rows = s.execute(
+                select(Advisory, Flight.flight_id)
+                .join(Flight, Flight.id == Advisory.flight_id)
+                .where(Flight.tail == TAIL)
+            ).all()
+    finally:
+        engine.dispose()
+    updated = [(a, fid) for a, fid in rows if (a.data or {}).get("kind") == "model_updated"]
+    assert [a.sensor for a, _ in updated] == job["result"]["adopted"] == ["accel_z"]
+    adv, _ = updated[0]
+    assert adv.flight_id == job["result"]["flights"][-1]  # the latest (oldest first)
+    assert adv.severity == "info" and adv.data["version"] == job["result"]["model_version"]
+    assert adv.data["tau_from_s"] == pytest.approx(PRIOR_TAU)
+    assert adv.data["tau_to_s"] == pytest.approx(job["result"]["taus_s"]["accel_z"])
+    assert adv.data["n_flights"] == 2 and "sigma held" in adv.text
+    client.cookies.clear()
+    try:
+        r = client.post("/api/v1/session", json={"username": "id-eng", "password": PASSWORD})
+        csrf = {"X-CSRF-Token": r.json()["csrf_token"]}
+        r = client.post(f"/api/v1/advisories/{adv.id}/actions", headers=csrf,
+                        json={"kind": "acknowledge", "note": "model v1 seen"})  # fmt: skip
+    finally:
+        client.cookies.clear()
+    assert r.status_code == 201, r.text
+
+
+def test_the_unit_page_shows_each_flights_tau_the_pooled_curve_and_the_adoption(identified):
+    import re
+
+    client, _, _, job, _, _ = identified
+    client.cookies.clear()
+    token = re.search(r'name="csrf_token" value="([^"]+)"', client.get("/login").text).group(1)
+    form = {"username": "id-eng", "password": PASSWORD, "csrf_token": token, "next": "/"}
+    assert client.post("/login", data=form, follow_redirects=False).status_code == 303
+    try:
+        assert f'href="/units/{SERIAL}"' in client.get(f"/aircraft/{TAIL}").text
+        page = client.get(f"/units/{SERIAL}").text
+        missing = client.get("/units/NO-SUCH-UNIT")
+    finally:
+        client.cookies.clear()
+    row = page[page.index('id="unit-accel_z-row"') :]
+    row = row[: row.index("</tr>")]
+    tau = job["result"]["taus_s"]["accel_z"]
+    assert f"{tau:.3g}" in row and "v1" in row  # the adopted value and its version
+    section = page[page.index('id="unit-accel_z"') :]
+    section = section[: section.index("</details>")]
+    figs = re.findall(r'data-figure="([^"]+)"', section)
+    assert len(figs) == 2  # tau per flight, and the pooled likelihood curve
+    import html
+
+    per_flight, curve = (json.loads(html.unescape(f)) for f in figs)
+    (points,) = [d for d in per_flight["data"] if d.get("mode") == "markers"]
+    assert len(points["y"]) == 2  # each of the two flights' own tau
+    (pooled,) = [d for d in curve["data"] if d.get("mode") == "lines+markers"]
+    assert max(pooled["y"]) == 0.0 and min(pooled["y"]) < -1.92
+    assert "navhealth" in page[page.index("unit-history") :]  # provenance: the code version
+    assert missing.status_code == 404 and "NO-SUCH-UNIT" in missing.text

@@ -15,6 +15,7 @@ from starlette.datastructures import FormData
 from navhealth.accounts import deps
 from navhealth.errors import NavHealthError, NotFound
 from navhealth.fleet import service as fleet
+from navhealth.fleet.model_advisory import KIND as MODEL_UPDATED
 
 from .actions import record_action, split_note
 from .aircraft_figures import aircraft_figures
@@ -22,7 +23,7 @@ from .aircraft_queries import aircraft_view
 from .fleet_queries import fleet_rows
 from .i18n import state_name, translator
 from .model_effect_words import effect_views
-from .report_words import advisory_text
+from .report_words import advisory_text, model_updated_text
 from .web import check_form, current_page, error_page, render, secure, to_login
 
 router = APIRouter(include_in_schema=False)
@@ -57,7 +58,10 @@ def aircraft_page(tail: str, request: Request, session: deps.DbSession) -> Respo
     t = translator(page.lang)
     view["effect_views"] = effect_views(view["effects"], t, page.lang)
     for a in view["advisories"]:
-        a["text"] = advisory_text(a["text"], page.lang, lambda s: state_name(page.lang, s))
+        if a["kind"] == MODEL_UPDATED:
+            a["text"] = model_updated_text(a["data"], t)
+        else:
+            a["text"] = advisory_text(a["text"], page.lang, lambda s: state_name(page.lang, s))
         for act in a["actions"]:
             act["note_user"], act["note_ours"] = split_note(act["note"], t)
     return render(request, "aircraft.html", page, ac=ac, view=view)

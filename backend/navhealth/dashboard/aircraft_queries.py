@@ -302,6 +302,8 @@ def advisories_of(session: Session, *, aircraft: Aircraft, limit: int = 50) -> l
             "sensor": a.sensor,
             "severity": a.severity,
             "state": (a.data or {}).get("state"),
+            "kind": (a.data or {}).get("kind"),
+            "data": a.data or {},
             "text": a.text,
             "actions": actions.get(a.id, []),
             "open": not actions.get(a.id),

@@ -27,6 +27,11 @@ def _layout(title: str, ytitle: str, **extra: Any) -> dict[str, Any]:
     }
 
 
+def error_gap(a: float | None, b: float | None) -> float | None:
+    """``a - b`` (never negative) as an error bar's length, ``None`` when either is missing."""
+    return None if a is None or b is None else max(0.0, a - b)
+
+
 def _scaled(values: list[float | None], k: float) -> list[float | None]:
     return [None if v is None else v * k for v in values]
 

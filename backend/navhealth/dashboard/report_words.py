@@ -11,8 +11,15 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable
+from typing import Any
 
-__all__ = ["advisory_text", "identification_reason", "insufficient_reason", "warning_text"]
+__all__ = [
+    "advisory_text",
+    "identification_reason",
+    "insufficient_reason",
+    "model_updated_text",
+    "warning_text",
+]
 
 #: a replacement: a template, or a function of the match
 _Repl = str | Callable[[re.Match[str]], str]
@@ -284,3 +291,24 @@ def advisory_text(text: str, lang: str, state: Callable[[str | None], str]) -> s
 
 def _capital(s: str) -> str:
     return s[:1].upper() + s[1:]
+
+
+def _number(x: float | None) -> str:
+    return "—" if x is None else f"{x:.4g}"
+
+
+def model_updated_text(data: dict[str, Any], t: Callable[..., str]) -> str:
+    """A ``model updated`` advisory (:mod:`navhealth.fleet.model_advisory`) in the page's
+    language, from its data rather than its English text."""
+    lo, hi = (data.get("tau_ci_s") or [None, None])[:2]
+    return t(
+        "adv_model_updated",
+        sensor=data.get("sensor"),
+        serial=data.get("unit_serial"),
+        version=data.get("version"),
+        tau_from=_number(data.get("tau_from_s")),
+        tau_to=_number(data.get("tau_to_s")),
+        lo=_number(lo),
+        hi=_number(hi),
+        n=data.get("n_flights"),
+    )

@@ -277,4 +277,48 @@ EN: dict[str, str | tuple[str, ...]] = {
     "fs_lower": "lower",
     "fs_not_lower": "not lower",
     "effect_none": "No flight has been re-analysed under a changed model yet.",
+    # unit page and the model-updated advisory (issue 15.5)
+    "adv_model_updated": (
+        "{sensor} of IMU {serial}: sensor model updated to v{version}: τ {tau_from} s → {tau_to} s"
+        " (95 %: {lo}–{hi} s) from {n} healthy flight; σ held. Later flights are judged under it.",
+        "{sensor} of IMU {serial}: sensor model updated to v{version}: τ {tau_from} s → {tau_to} s"
+        " (95 %: {lo}–{hi} s) from {n} healthy flights; σ held. Later flights are judged under it.",
+    ),
+    "no_unit": "No unit {serial}.",
+    "unit_title": "IMU unit {serial}",
+    "unit_on_aircraft": "Installed on",
+    "unit_healthy": ("{n} healthy flight", "{n} healthy flights"),
+    "unit_excluded": ("{n} excluded (a unit failed)", "{n} excluded (a unit failed)"),
+    "unit_last_identification": (
+        "Last identification {at}: {n} flight pooled.",
+        "Last identification {at}: {n} flights pooled.",
+    ),
+    "unit_never_identified": "Not identified yet.",
+    "prior": "prior",
+    "pooled_estimate": "pooled estimate",
+    "quality": "Quality",
+    "adopted_value": "adopted",
+    "in_use": "In use",
+    "sigma_held": "held",
+    "not_adopted": "not adopted",
+    "unit_note": (
+        "τ per flight is each flight's own maximum-likelihood estimate from the curves the"
+        " identification stored; the pooled estimate sums the curves of every healthy flight"
+        " under one prior, and a τ is adopted only when the prior lies outside its interval."
+        " σ is held, not adopted."
+    ),
+    "unit_points": ("{n} flight with an estimate", "{n} flights with an estimate"),
+    "unit_not_identified": ("{n} without", "{n} without"),
+    "no_pooled_curve": "No pooled likelihood curve yet.",
+    "identification_job": "Identification job",
+    "code_version": "Code",
+    "algorithm": "algorithm",
+    "pooled_band": "pooled 95 % interval",
+    "tau_per_flight": "τ per flight (95 %)",
+    "fig_tau_unit": "{sensor}: τ per flight and pooled",
+    "fig_pooled_curve": "{sensor}: pooled likelihood over τ",
+    "ax_dloglik": "Δ ln L from the maximum",
+    "pooled_curve": ("pooled, {n} flight", "pooled, {n} flights"),
+    "drop_95": "95 % drop (−1.92)",
+    "unit_page_link": "τ identification",
 }

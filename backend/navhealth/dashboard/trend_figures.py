@@ -17,7 +17,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from .figures import STATE_COLOURS, Figure
+from .figures import STATE_COLOURS, Figure, error_gap
 from .trends import downsample
 
 STATE_SYMBOLS = {
@@ -133,8 +133,8 @@ def trend_figure(
             trace["error_y"] = {
                 "type": "data",
                 "symmetric": False,
-                "array": [_gap(p.get("hi"), p.get("value")) for p in group],
-                "arrayminus": [_gap(p.get("value"), p.get("lo")) for p in group],
+                "array": [error_gap(p.get("hi"), p.get("value")) for p in group],
+                "arrayminus": [error_gap(p.get("value"), p.get("lo")) for p in group],
                 "color": "#78909c",
                 "thickness": 1,
             }
@@ -241,7 +241,3 @@ def trend_figure(
 
 def _category(p: Mapping[str, Any]) -> str | None:
     return p["drawn"] if "drawn" in p else p.get("state")
-
-
-def _gap(a: float | None, b: float | None) -> float | None:
-    return None if a is None or b is None else max(0.0, a - b)

@@ -23,12 +23,13 @@ from sqlalchemy import or_, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
+import navhealth
 from navhealth.config import Settings
 from navhealth.db import utcnow
 from navhealth.flights.models import Flight
 from navhealth.flights.tasks import WorkerContext, context
 
-from . import identify, service
+from . import identify, model_advisory, service
 from .models import IdentificationJob
 
 log = logging.getLogger(__name__)
@@ -173,12 +174,20 @@ def _finish(
                     "identification_job": job.id,
                     "flights": [f.id for f in unit.healthy],
                     "adopted": list(result.adopted),
+                    "code_version": navhealth.__version__,
+                    "algorithm": navhealth.ALGORITHM_VERSION,
                 },
                 decisions=service.jsonable_decisions(
                     {sn: (result.model.identified or {}).get(sn) for sn in changed}
                 ),
             )
         reprocessing: dict[str, Any] | None = None
+        if version is not None and unit.healthy:  # announced in the advisory lifecycle (15.5)
+            model_advisory.add_model_updated(
+                s, flight=unit.healthy[-1], unit_serial=job.unit_serial,
+                version=version.version, changed=sorted(changed), prior=prior,
+                adopted=result.model, n_flights=len(unit.healthy),
+            )  # fmt: skip
         if version is not None:  # its tolerances, for the profiles the unit flies (issue 15.3)
             from navhealth.calibrations import service as calibrations
 
@@ -198,6 +207,8 @@ def _finish(
             "adoption_order": list(result.adopted),
             "taus_s": {sn: float(result.model.axis(sn).tau_s) for sn in identify.SENSORS},
             "prior_taus_s": {sn: float(prior.axis(sn).tau_s) for sn in identify.SENSORS},
+            # the curves pooled are stored under it (tau_curve_sets.model_hash): the unit page
+            "prior_model_hash": identify.filter_model_hash(prior),
             "flights": [f.id for f in unit.healthy],
             "excluded": [f.id for f in unit.excluded],
             "model_version": version.version if version else None,

@@ -174,7 +174,16 @@ class IdentifiedParameter(Base):
     acf: Mapped[dict[str, Any] | None] = mapped_column(JSON)
 
 
+#: advisory kinds (``data["kind"]``) not produced by the flight's analysis: re-analysing the
+#: flight keeps them (a model update is announced on the unit's latest flight at adoption,
+#: and the adoption re-analyses that very flight)
+KEPT_ADVISORY_KINDS = ("model_updated",)
+
+
 class Advisory(Base):
+    """An advisory on a flight: from its analysis's report, or a kept kind
+    (:data:`KEPT_ADVISORY_KINDS`) the service added."""
+
     __tablename__ = "advisories"
     __table_args__ = (Index("ix_advisories_flight", "flight_id"),)
 

@@ -16,6 +16,7 @@ from sqlalchemy.orm import Session
 from navhealth.db import new_id, utcnow
 
 from .models import (
+    KEPT_ADVISORY_KINDS,
     Advisory,
     AdvisoryAction,
     Flight,
@@ -58,17 +59,34 @@ def condition_of(report: dict[str, Any]) -> str | None:
     return max(known, key=STATE_ORDER.__getitem__) if known else None
 
 
-def _actions_to_relink(session: Session, *, flight_id: str) -> list[tuple[str, str | None, Any]]:
-    """(action id, sensor, state) of every action on the flight, from its current advisory."""
+def kept_advisory_ids(session: Session, *, flight_id: str) -> list[str]:
+    """The flight's advisories a re-analysis keeps (:data:`KEPT_ADVISORY_KINDS`)."""
+    rows = session.execute(
+        select(Advisory.id, Advisory.data).where(Advisory.flight_id == flight_id)
+    ).all()
+    return [i for i, data in rows if (data or {}).get("kind") in KEPT_ADVISORY_KINDS]
+
+
+def _actions_to_relink(
+    session: Session, *, flight_id: str, kept_advisories: list[str]
+) -> list[tuple[str, str | None, Any]]:
+    """(action id, sensor, state) of every action on the flight, from its current advisory;
+    actions on a kept advisory stay where they are."""
     rows = session.execute(
         select(
-            AdvisoryAction.id, AdvisoryAction.sensor, AdvisoryAction.advisory_data, Advisory.data
+            AdvisoryAction.id,
+            AdvisoryAction.sensor,
+            AdvisoryAction.advisory_data,
+            Advisory.data,
+            AdvisoryAction.advisory_id,
         )
         .outerjoin(Advisory, Advisory.id == AdvisoryAction.advisory_id)
         .where(AdvisoryAction.flight_id == flight_id)
     ).all()
     out = []
-    for act_id, sensor, snapshot, current in rows:
+    for act_id, sensor, snapshot, current, advisory_id in rows:
+        if advisory_id is not None and advisory_id in kept_advisories:
+            continue
         state = (current or snapshot or {}).get("state")
         out.append((act_id, sensor, state))
     return out
@@ -152,16 +170,16 @@ def store_results(
 
     _keep_previous(session, flight=flight, report=report, model_source=model_source,
                    model_version_id=model_version_id)  # fmt: skip
-    kept = _actions_to_relink(session, flight_id=flight.id)
-    for table in (
-        FlightReport,
-        FlightResult,
-        MetricValue,
-        IdentifiedParameter,
-        Advisory,  # actions on them are kept (ON DELETE SET NULL) and re-linked below
-        FlightSeries,
-    ):
+    kept_advisories = kept_advisory_ids(session, flight_id=flight.id)
+    kept = _actions_to_relink(session, flight_id=flight.id, kept_advisories=kept_advisories)
+    for table in (FlightReport, FlightResult, MetricValue, IdentifiedParameter, FlightSeries):
         session.execute(delete(table).where(table.flight_id == flight.id))
+    # actions on the analysis's advisories are kept (ON DELETE SET NULL) and re-linked below
+    session.execute(
+        delete(Advisory).where(
+            Advisory.flight_id == flight.id, Advisory.id.not_in(kept_advisories)
+        )
+    )
     session.add(FlightReport(flight_id=flight.id, job_id=job.id, report=report))
     metric_rows = []
     for kind, section in (("channel", "channels"), ("sensor", "sensors")):
