@@ -176,9 +176,7 @@ def store_results(
         session.execute(delete(table).where(table.flight_id == flight.id))
     # actions on the analysis's advisories are kept (ON DELETE SET NULL) and re-linked below
     session.execute(
-        delete(Advisory).where(
-            Advisory.flight_id == flight.id, Advisory.id.not_in(kept_advisories)
-        )
+        delete(Advisory).where(Advisory.flight_id == flight.id, Advisory.id.not_in(kept_advisories))
     )
     session.add(FlightReport(flight_id=flight.id, job_id=job.id, report=report))
     metric_rows = []
