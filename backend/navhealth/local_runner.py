@@ -31,6 +31,8 @@ from navhealth.procpool import ProcessPool, TaskTimedOut, WorkerDied
 from navhealth.worker_calibrations import CalibrationPool
 
 log = logging.getLogger(__name__)
+#: identification job ids (``navhealth.fleet.models.IdentificationJob``) begin so
+IDENT_PREFIX = "idj_"
 
 
 def _pool_init(settings_json: str, runner_tag: str) -> None:
@@ -51,6 +53,11 @@ def _pool_ident_step(job_id: str) -> identify_tasks.StepOutcome:
 
 def _pool_ident_curve(job_id: str, spec: dict[str, Any]) -> str:
     return identify_tasks.run_curve(job_id, spec)
+
+
+def _lost_reason(exc: BaseException | None) -> str:
+    """Why a pool task ended without a result: its timeout, or its process's death."""
+    return str(exc) if isinstance(exc, TaskTimedOut) else "worker process died"
 
 
 class RunnerLock:
@@ -103,6 +110,8 @@ class LocalRunner(CalibrationPool):
         The service's settings and units of work.
     job_fn
         What a pool process runs for an analysis job id (tests pass a poison job).
+    ident_step_fn, ident_curve_fn
+        What it runs for an identification's step and per-flight task (likewise).
     """
 
     name = "local"
@@ -113,8 +122,11 @@ class LocalRunner(CalibrationPool):
         sessions: sessionmaker[Session],
         *,
         job_fn: Any = _pool_run,
+        ident_step_fn: Any = _pool_ident_step,
+        ident_curve_fn: Any = _pool_ident_curve,
     ) -> None:
         self.settings, self.sessions, self._job_fn = settings, sessions, job_fn
+        self._ident_step_fn, self._ident_curve_fn = ident_step_fn, ident_curve_fn
         self.runner_id = secrets.token_hex(6)
         self.tag = f"{LOCAL_TAG[1:]}{self.runner_id}"
         self._host = socket.gethostname()[:40]
@@ -156,7 +168,7 @@ class LocalRunner(CalibrationPool):
         return released
 
     def submit(self, job_id: str) -> None:
-        timeout = self.settings.job_timeout_s or None
+        timeout = self._timeout()
         with self._lock:
             if self._closed or job_id in self._inflight:
                 return
@@ -193,7 +205,7 @@ class LocalRunner(CalibrationPool):
         with self._lock:
             if self._closed or job_id in self._inflight:
                 return
-            fut = self._pool.submit(_pool_ident_step, job_id)
+            fut = self._pool.submit(self._ident_step_fn, job_id, timeout_s=self._timeout())
             self._inflight[job_id] = fut
         fut.add_done_callback(lambda f: self._ident_step_done(job_id, f))
 
@@ -202,9 +214,9 @@ class LocalRunner(CalibrationPool):
             self._release(job_id)
             return
         exc = fut.exception()
-        if isinstance(exc, BrokenProcessPool):
+        if isinstance(exc, BrokenProcessPool):  # a crash or timeout of its own: an attempt
             self._release(job_id)
-            if identify_tasks.requeue_lost(self.sessions, job_id, "worker process died"):
+            if identify_tasks.requeue_lost(self.sessions, job_id, _lost_reason(exc)):
                 self.submit_identification(job_id)
             return
         if exc is not None:
@@ -223,11 +235,11 @@ class LocalRunner(CalibrationPool):
                     log.exception("sending the re-analyses after identification %s failed", job_id)
             return
         left = [len(outcome.specs)]
-        lost = [False]
+        lost: list[str | None] = [None]
 
         def one_done(f: Future[Any]) -> None:
             if not f.cancelled() and isinstance(f.exception(), BrokenProcessPool):
-                lost[0] = True
+                lost[0] = _lost_reason(f.exception())
             elif not f.cancelled() and f.exception() is not None:
                 log.error("identification task of %s raised: %r", job_id, f.exception())
             with self._lock:
@@ -237,13 +249,18 @@ class LocalRunner(CalibrationPool):
                 self._release(job_id)
                 if self._closed:  # the sweeper resumes it at the next start
                     return
-                if not lost[0] or identify_tasks.requeue_lost(
-                    self.sessions, job_id, "worker process died"
-                ):
+                if lost[0] is None or identify_tasks.requeue_lost(self.sessions, job_id, lost[0]):
                     self.submit_identification(job_id)  # resumes from the stored curves
 
         for spec in outcome.specs:
-            self._pool.submit(_pool_ident_curve, job_id, spec).add_done_callback(one_done)
+            self._pool.submit(
+                self._ident_curve_fn, job_id, spec, timeout_s=self._timeout()
+            ).add_done_callback(one_done)
+
+    def _timeout(self) -> float | None:
+        """Every pool task's bound: an identification's step and each of its per-flight
+        re-filterings have the analysis's ``NAVHEALTH_JOB_TIMEOUT_S`` (issue 16 M6)."""
+        return self.settings.job_timeout_s or None
 
     def _release(self, job_id: str) -> None:
         with self._lock:
@@ -258,11 +275,13 @@ class LocalRunner(CalibrationPool):
             if self._closed:
                 return
             self._closed = True
+            identifications = [j for j in self._inflight if j.startswith(IDENT_PREFIX)]
         self._pool.shutdown()
         try:
             release_interrupted(
                 self.sessions, "server shutdown", lambda _h, rid: rid == self.runner_id
             )
+            identify_tasks.release_interrupted(self.sessions, identifications, "server shutdown")
         except Exception:  # the next start recovers them (the lock is released below)
             log.exception("jobs interrupted by the shutdown not released")
         self._runner_lock.release()

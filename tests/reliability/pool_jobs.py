@@ -56,3 +56,23 @@ CELERY_WORKER = (
     "from tests.reliability import pool_jobs; pool_jobs.patch(); "
     "from navhealth.cli import main; main(['worker', '--concurrency', '1'])"
 )
+
+
+def ident_step(job_id: str) -> Any:
+    """An identification step that always needs one per-flight task: the service's own
+    :func:`navhealth.fleet.identify_tasks.run_step` (claim, attempts, planning), with the
+    identification replaced by a request for a curve."""
+    from navhealth.fleet import identify, identify_tasks
+    from navhealth.identification import unit_model
+
+    def needs_a_curve(*_a: Any, **_k: Any) -> Any:
+        raise identify.CurvesMissing([{"flight": "stub", "request": "grid"}], "first pass")
+
+    unit_model.identify_unit_model = needs_a_curve
+    return identify_tasks.run_step(job_id)
+
+
+def ident_hang(job_id: str, spec: dict[str, Any]) -> str:
+    """A per-flight identification task that never returns."""
+    while True:
+        time.sleep(60)

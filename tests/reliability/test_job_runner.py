@@ -220,3 +220,71 @@ def _alive(pid: int) -> bool:
         return False
     with open(f"/proc/{pid}/stat") as fh:  # a zombie is dead
         return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+
+
+@contextmanager
+def ident_service(tmp_path, **over):
+    """As :func:`service`, with identification steps that always fan out one task that hangs."""
+    url, drop = new_database("sqlite", tmp_path)
+    values = {"pool_workers": 2, "warmup": False, "job_timeout_s": 0.0, "max_attempts": 3}
+    settings = service_settings(url, tmp_path / "data", **{**values, **over})
+    _, key = make_org(url)
+    engine = make_engine(url)
+    runner = LocalRunner(
+        settings, make_sessionmaker(engine), job_fn=pool_jobs.run,
+        ident_step_fn=pool_jobs.ident_step, ident_curve_fn=pool_jobs.ident_hang,
+    )  # fmt: skip
+    try:
+        with TestClient(create_app(settings, runner=runner)) as client:
+            yield client, key, runner, url
+    finally:
+        runner.close()
+        engine.dispose()
+        drop()
+
+
+def _identify(client, key) -> str:
+    serial = json.loads(_short_members()["manifest.json"])["imu"]["serial"]
+    assert wait_job(client, key, send(client, key, "quick-ident"))["status"] == "succeeded"
+    r = client.post(f"/api/v1/units/{serial}/identify", headers=auth(key))
+    assert r.status_code == 202, r.text
+    return r.json()["id"]
+
+
+def _ident(client, key, job_id: str) -> dict:
+    return client.get(f"/api/v1/identification-jobs/{job_id}", headers=auth(key)).json()
+
+
+def test_a_hanging_identification_task_times_out_and_fails_after_max_attempts(tmp_path):
+    """M6 for identification: each per-flight task has the job timeout; its kill is the job's
+    own attempt, and the job ends ``failed`` after exactly ``max_attempts``."""
+    with ident_service(tmp_path, job_timeout_s=1.0, max_attempts=2) as (client, key, _, _):
+        job_id = _identify(client, key)
+        t0 = time.monotonic()
+        while (body := _ident(client, key, job_id))["status"] not in ("succeeded", "failed"):
+            assert time.monotonic() - t0 < 120, body
+            time.sleep(0.2)
+    assert body["status"] == "failed" and body["attempts"] == 2, body
+    assert body["error"] == "attempt 2: timed out after 1 s (after 2 attempts)", body
+    assert body["passes"] == 2 and body["tasks_total"] == 2  # one planned task per attempt
+
+
+def test_shutdown_requeues_a_running_identification_uncounted(tmp_path):
+    from navhealth.fleet.models import IdentificationJob
+
+    with ident_service(tmp_path) as (client, key, runner, url):
+        job_id = _identify(client, key)
+        t0 = time.monotonic()
+        while not ((body := _ident(client, key, job_id))["stage"] or "").startswith("pass 1"):
+            assert time.monotonic() - t0 < 60, body
+            time.sleep(0.1)
+        assert body["status"] == "running" and body["attempts"] == 1
+        runner.close()  # the server stops while its per-flight task runs
+        engine = make_engine(url)
+        try:
+            with make_sessionmaker(engine)() as s:
+                job = s.get_one(IdentificationJob, job_id)
+                state = (job.status, job.attempts, job.error, job.dispatched_at)
+        finally:
+            engine.dispose()
+    assert state == ("queued", 0, "interrupted by a server shutdown (attempt not counted)", None)

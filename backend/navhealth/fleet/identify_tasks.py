@@ -334,6 +334,27 @@ def requeue_lost(sessions: sessionmaker[Session], job_id: str, reason: str) -> b
         return True
 
 
+def release_interrupted(
+    sessions: sessionmaker[Session], job_ids: list[str], reason: str
+) -> list[str]:
+    """Queue again, uncounted, the running identifications a runner's own stop interrupted
+    (issue 16 M5): their attempt is given back and the next start's sweeper sends them."""
+    if not job_ids:
+        return []
+    released = []
+    with sessions.begin() as s:
+        for job in s.scalars(
+            select(IdentificationJob)
+            .where(IdentificationJob.id.in_(job_ids), IdentificationJob.status == "running")
+            .with_for_update()
+        ):
+            job.attempts = max(0, job.attempts - 1)
+            job.status, job.dispatched_at = "queued", None
+            job.error = f"interrupted by a {reason} (attempt not counted)"
+            released.append(job.id)
+    return released
+
+
 def fail_unexpected(sessions: sessionmaker[Session], job_id: str, reason: str) -> None:
     """A task raised outside its own handling (a bug): fail the job, readable."""
     with sessions.begin() as s:
