@@ -152,8 +152,9 @@ def test_replacement_resets_trend_segment_and_hours(fleet):
     assert r.status_code == 303
     page = c.get(f"/aircraft/{TAIL}").text
     assert "IMU-D-2" in page and "IMU replaced, new serial IMU-D-2" in page
-    # every flight was before the replacement: the current segment is empty -> too few
-    assert page.count("too few flights for a trend") >= 6
+    # every flight was before the replacement: the current segment is empty -> insufficient
+    # data, with that reason, for each sensor's F_S and bias prognoses
+    assert page.count("insufficient data: no flight in the current segment") >= 12
     after = c.get("/").text
     hours = re.search(r'data-tail="DASH-1">.*?class="hours" data-value="([0-9.]+)"', after, re.S)
     assert before != after and hours is not None and float(hours.group(1)) == 0.0

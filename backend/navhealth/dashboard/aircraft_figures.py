@@ -19,6 +19,7 @@ from navhealth.fleet.model_marks import model_changes
 from .aircraft_queries import prognosis_text
 from .i18n import state_name, translator, word
 from .point_states import Relation
+from .sensor_outlook import BIAS_LIMIT_SIGMA
 from .trend_figures import trend_figure
 
 #: metric -> (i18n key of the title, i18n key of the y axis)
@@ -118,7 +119,7 @@ def aircraft_figures(view: dict[str, Any], lang: str) -> None:
             elif metric == "identified.tau_s" and s["tau_s"]:
                 band = (s["tau_s"] / 2.0, s["tau_s"] * 2.0, t("band_tau"))
             elif metric == "bias_mean" and s["bias_sigma"]:
-                b = 3.0 * s["bias_sigma"]
+                b = BIAS_LIMIT_SIGMA * s["bias_sigma"]  # the bias prognosis's limit
                 band = (-b, b, t("band_bias"))
             for p in pts:
                 p["note"] = _with_model(point_note(p, t, state), p, t, lang)
@@ -134,7 +135,16 @@ def aircraft_figures(view: dict[str, Any], lang: str) -> None:
                 log_y=log_y and all((p["value"] or 0) > 0 for p in pts),
             )
         s["figures"] = figs
-        s["prognosis_text"] = prognosis_text(s["prognosis"], t, state)
+        o = s["outlook"]
+        s["prognosis_text"] = prognosis_text(o.chosen.prognosis, t, state, reason=o.chosen.reason)
+        # which trend meets the limit first, and what the other one says
+        crosses = o.chosen.prognosis.status in ("to_limit", "beyond")
+        s["prognosis_from"] = t(f"prog_from_{o.chosen.statistic}") if crosses else ""
+        other = o.bias if o.chosen.statistic == o.fs.statistic else o.fs
+        s["prognosis_other"] = (
+            f"{t('stat_' + other.statistic)}: "
+            f"{prognosis_text(other.prognosis, t, state, reason=other.reason)}"
+        )
         s["relation_text"] = relation_text(s.get("relation"), t)
     for c in view["channels"]:
         lim = c["limits"]

@@ -8,6 +8,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from navhealth.diagnostics.prognosis import MIN_POINTS
 from navhealth.fleet import model_marks
 from navhealth.fleet import service as fleet
 from navhealth.fleet.model_effect import model_effects
@@ -23,6 +24,7 @@ from navhealth.flights.models import (
 )
 from navhealth.sensor_model import SENSORS
 
+from .outlook_queries import current_models
 from .query_common import (
     CHANNEL_METRICS,
     SENSOR_METRICS,
@@ -32,12 +34,12 @@ from .query_common import (
     iso,
     maintenance_times,
 )
+from .sensor_outlook import BIAS_LIMIT_NAME, BIAS_LIMIT_SIGMA, sensor_outlook
 from .sensor_trends import (
     TOLERANCE_METRICS,
     flight_verdicts,
     insufficient_flights,
     mark_sensor_points,
-    sensor_prognosis,
 )
 from .trends import Prognosis, format_hours
 
@@ -162,7 +164,7 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
                 p["lo"], p["hi"] = cis.get((p["flight"], s), (None, None))
     insufficient = insufficient_flights(session, Flight.aircraft_id == aircraft.id)
     report = _latest_report(session, aircraft.id)
-    model = _current_model(session, aircraft, report)
+    model = current_models(session, [aircraft.id])[aircraft.id]
     events = maintenance_times(session, [aircraft.id])[aircraft.id]
     markers_imu: list[dict[str, Any]] = []
     markers_gnss: list[dict[str, Any]] = []
@@ -192,8 +194,13 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
             sensor_series, sensor=s, verdicts=verdicts, tolerances=tolerances, limits=limits
         )
         fs = sensor_series["F_S_max"]
-        prog, n_seg = sensor_prognosis(
-            fs, breaks=[m["hours"] for m in markers_imu], limits=limits, duration_h=dur_h
+        outlook = sensor_outlook(
+            fs,
+            sensor_series["bias_mean"],
+            breaks=[m["hours"] for m in markers_imu],
+            limits=limits,
+            bias_sigma=axis.get("bias_sigma"),
+            duration_h=dur_h,
         )
         sensors.append(
             {
@@ -207,8 +214,10 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
                 "tau_s": axis.get("tau_s"),
                 "series": sensor_series,
                 "markers": marks,
-                "prognosis": prog,
-                "segment_flights": n_seg,
+                # the sensor's prognosis: the nearer of the F_S and the bias crossings
+                "prognosis": outlook.chosen.prognosis,
+                "outlook": outlook,
+                "segment_flights": outlook.fs.points,
             }
         )
     channels = []
@@ -254,15 +263,6 @@ def aircraft_view(session: Session, *, aircraft: Aircraft) -> dict[str, Any]:
             for u in fleet.units(session, aircraft=aircraft)
         ],
     }
-
-
-def _current_model(
-    session: Session, aircraft: Aircraft, report: dict[str, Any] | None
-) -> dict[str, Any]:
-    v = fleet.current_model_version(session, aircraft_id=aircraft.id)
-    if v is not None:
-        return v.model
-    return (report or {}).get("model_used") or {}
 
 
 def advisories_of(session: Session, *, aircraft: Aircraft, limit: int = 50) -> list[dict]:
@@ -351,10 +351,15 @@ def pooled_of(session: Session, *, aircraft: Aircraft) -> list[dict[str, Any]]:
     ]
 
 
-def prognosis_text(p: Prognosis, t: Any, state_name: Any) -> str:
-    """The prognosis sentence in the page's language."""
+def prognosis_text(p: Prognosis, t: Any, state_name: Any, *, reason: str | None = None) -> str:
+    """The prognosis sentence in the page's language (``reason``: why a ``too_few`` is one,
+    :class:`.sensor_outlook.StatPrognosis`)."""
+    limit = (
+        t("bias_limit", k=f"{BIAS_LIMIT_SIGMA:g}")
+        if p.limit_name == BIAS_LIMIT_NAME
+        else state_name(p.limit_name)
+    )
     if p.status == "to_limit" and p.hours is not None:
-        limit = state_name(p.limit_name)
         if p.hours_hi is None or p.hours_hi == float("inf"):
             return t("to_limit_open", h=format_hours(p.hours), limit=limit)
         return t(
@@ -365,7 +370,7 @@ def prognosis_text(p: Prognosis, t: Any, state_name: Any) -> str:
             hi=format_hours(p.hours_hi),
         )
     if p.status == "beyond":
-        return t("beyond_limit", limit=state_name(p.limit_name))
+        return t("beyond_limit", limit=limit)
     if p.status == "too_few":
-        return t("too_few")
+        return t(f"too_few_{reason}" if reason else "too_few", n=p.n, need=MIN_POINTS)
     return t("no_trend")

@@ -1,10 +1,10 @@
 """The fleet overview's rows: one per aircraft of an organisation, in bulk queries.
 
 Rows come worst first: by condition (failed, degraded, serviceable, then tails not yet
-analysed), then by the hours to the nearest tolerance of any sensor's F_S prognosis (the
-aircraft page's own prognosis, :func:`.sensor_trends.sensor_prognosis`; a tail without one
-after those with one), then by tail. ``open_advisories`` counts every advisory of the tail's
-flights that nobody has acknowledged or acted on, whichever flight raised it.
+analysed), then by the hours to the nearest limit of any sensor's prognosis (the aircraft
+page's own, :mod:`.sensor_outlook`: the nearer of the F_S and the bias crossings; a tail
+without one after those with one), then by tail. ``open_advisories`` counts every advisory of
+the tail's flights that nobody has acknowledged or acted on, whichever flight raised it.
 """
 
 from __future__ import annotations
@@ -17,15 +17,11 @@ from sqlalchemy.orm import Session
 
 from navhealth.fleet.models import Aircraft
 from navhealth.flights.models import Advisory, AdvisoryAction, Flight, MetricValue
-from navhealth.sensor_model import SENSORS
 
-from .query_common import GLYPH_FLIGHTS, STATE_ORDER, core_rows, hours_at, iso, maintenance_times
-from .sensor_trends import (
-    TOLERANCE_METRICS,
-    flight_verdicts,
-    insufficient_flights,
-    sensor_prognosis,
-)
+from .outlook_queries import sensor_outlooks
+from .query_common import GLYPH_FLIGHTS, STATE_ORDER, iso, maintenance_times
+from .sensor_outlook import BIAS_LIMIT_SIGMA
+from .sensor_trends import insufficient_flights
 from .trends import Prognosis, format_hours, sparkline
 
 
@@ -135,73 +131,21 @@ def nearest_limits(
     flights: dict[str, list[Any]],
     events: dict[str, list[dict]],
 ) -> dict[str, dict[str, Any]]:
-    """Aircraft id -> the sensor prognosis nearest to a tolerance (see :func:`fleet_rows`).
+    """Aircraft id -> the sensor prognosis nearest to a limit (see :func:`fleet_rows`).
 
-    The same prognosis as the aircraft page's: per sensor, F_S max over the current IMU's
-    flights, the flights another sensor explains left out, against the tolerances of the
-    latest flight that stored them.
+    The same prognosis as the aircraft page's (:mod:`.sensor_outlook`): per sensor, the nearer
+    crossing of F_S max against its tolerances and of the estimated bias against the model's
+    bias limit, over the current IMU's flights, the flights another sensor explains left out.
     """
-    ids = list(flights)
-    if not ids:
-        return {}
-    info = {}
-    for fl in flights.values():
-        acc = 0.0
-        for f in fl:
-            info[f.id] = (acc, (f.duration_s or 0.0) / 3600.0)
-            acc += (f.duration_s or 0.0) / 3600.0
-    relations = flight_verdicts(session, Flight.org_id == org_id, related_only=True)
-    series: dict[tuple[str, str], list[dict[str, Any]]] = {}
-    limits: dict[tuple[str, str], dict[str, float]] = {}
-    rows = core_rows(
-        session,
-        select(
-            MetricValue.aircraft_id,
-            MetricValue.flight_id,
-            MetricValue.subject,
-            MetricValue.metric,
-            MetricValue.value,
-        )
-        .where(
-            MetricValue.aircraft_id.in_(ids),
-            MetricValue.subject.in_(SENSORS),
-            MetricValue.metric.in_(("F_S_max", *TOLERANCE_METRICS)),
-        )
-        .order_by(MetricValue.start_utc, MetricValue.flight_id),
-    )
-    for ac, fid, sensor, metric, value in rows:
-        tol = TOLERANCE_METRICS.get(metric)
-        if tol is not None:
-            if value is not None:  # the latest flight's tolerances win (rows in time order)
-                limits.setdefault((ac, sensor), {})[tol] = value
-            continue
-        v = relations.get((fid, sensor))
-        before, _ = info.get(fid, (0.0, 0.0))
-        series.setdefault((ac, sensor), []).append(
-            {
-                "flight": fid,
-                "flight_hours": before,
-                "value": value,
-                "relation": v.relation if v else None,
-            }
-        )
-    duration_h = {fid: d for fid, (_, d) in info.items()}
     out: dict[str, dict[str, Any]] = {}
-    for (ac, sensor), pts in series.items():
-        lim = sorted(limits.get((ac, sensor), {}).items(), key=lambda kv: kv[1])
-        breaks = [
-            hours_at(flights[ac], e["at"])
-            for e in events.get(ac, [])
-            if e["kind"] == "replacement" and e.get("unit") == "imu"
-        ]
-        prog, _ = sensor_prognosis(pts, breaks=breaks, limits=lim, duration_h=duration_h)
-        cand = _due(prog, sensor)
+    for (ac, sensor), o in sensor_outlooks(session, flights=flights, events=events).items():
+        cand = _due(o.chosen.prognosis, sensor, o.chosen.statistic)
         if cand is not None and (ac not in out or cand["hours"] < out[ac]["hours"]):
             out[ac] = cand
     return out
 
 
-def _due(prog: Prognosis, sensor: str) -> dict[str, Any] | None:
+def _due(prog: Prognosis, sensor: str, statistic: str) -> dict[str, Any] | None:
     if prog.status == "to_limit" and prog.hours is not None:
         hours = prog.hours
     elif prog.status == "beyond":
@@ -214,4 +158,6 @@ def _due(prog: Prognosis, sensor: str) -> dict[str, Any] | None:
         "limit": prog.limit_name,
         "sensor": sensor,
         "status": prog.status,
+        "statistic": statistic,  #: F_S_max or bias_mean: which trend meets the limit
+        "limit_sigma": f"{BIAS_LIMIT_SIGMA:g}",  #: the bias limit's multiple of bias_sigma
     }

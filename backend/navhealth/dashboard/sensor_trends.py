@@ -29,6 +29,8 @@ __all__ = [
     "flight_verdicts",
     "insufficient_flights",
     "mark_sensor_points",
+    "point_hours",
+    "segment_points",
     "sensor_prognosis",
 ]
 
@@ -122,6 +124,31 @@ def mark_sensor_points(
             p["drawn"] = drawn_category(p.get("state"), level, relation, p["insufficient"])
 
 
+def segment_points(
+    points: Sequence[Mapping[str, Any]], *, breaks: Sequence[float]
+) -> list[Mapping[str, Any]]:
+    """The points of a sensor's trend that its prognosis fits (any statistic: F_S, bias).
+
+    The segment starts at the latest unit replacement (``breaks``, flight hours); a flight
+    whose result the decision explained by another sensor (``affected_by``) is left out: it
+    is that sensor's fault, not this one's trend.
+    """
+    start = segment_start([p["flight_hours"] for p in points], breaks)
+    return [
+        p
+        for p in points[start:]
+        if not (p.get("relation") is not None and p["relation"].kind == "affected_by")
+    ]
+
+
+def point_hours(
+    points: Sequence[Mapping[str, Any]], duration_h: Mapping[str, float]
+) -> list[float]:
+    """Each point's abscissa for a prognosis: the flight's end (the hours flown when its
+    statistic was known)."""
+    return [p["flight_hours"] + duration_h.get(p["flight"], 0.0) for p in points]
+
+
 def sensor_prognosis(
     fs_points: Sequence[Mapping[str, Any]],
     *,
@@ -131,20 +158,9 @@ def sensor_prognosis(
 ) -> tuple[Prognosis, int]:
     """The F_S prognosis of one sensor over its current trend segment, and the points used.
 
-    The segment starts at the latest unit replacement (``breaks``, flight hours); a flight
-    whose F_S the decision explained by another sensor (``affected_by``) is left out: it is
-    that sensor's fault, not this one's trend. A point is placed at the flight's end (the
-    hours flown when its statistic was known).
+    The points are :func:`segment_points` (current segment, ``affected_by`` flights left
+    out), each placed at its flight's end (:func:`point_hours`).
     """
-    start = segment_start([p["flight_hours"] for p in fs_points], breaks)
-    seg = [
-        p
-        for p in fs_points[start:]
-        if not (p.get("relation") is not None and p["relation"].kind == "affected_by")
-    ]
-    prog = prognosis(
-        [p["flight_hours"] + duration_h.get(p["flight"], 0.0) for p in seg],
-        [p["value"] for p in seg],
-        limits,
-    )
+    seg = segment_points(fs_points, breaks=breaks)
+    prog = prognosis(point_hours(seg, duration_h), [p["value"] for p in seg], limits)
     return prog, len(seg)

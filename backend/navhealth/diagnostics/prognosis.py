@@ -26,7 +26,10 @@ from typing import NamedTuple
 import numpy as np
 from scipy.special import stdtrit  # Student-t quantile, without scipy.stats' import cost
 
-__all__ = ["Prognosis", "bias_prognosis", "crossing_interval", "prognosis"]
+__all__ = ["MIN_POINTS", "WINDOW", "Prognosis", "bias_prognosis", "crossing_interval", "prognosis"]
+
+WINDOW = 8  #: default number of latest points a fit uses
+MIN_POINTS = 4  #: default fewest usable points that make a trend (fewer: ``too_few``)
 
 
 class Prognosis(NamedTuple):
@@ -98,8 +101,8 @@ def prognosis(
     values: Sequence[float | None],
     limits: Sequence[tuple[str, float]],
     *,
-    window: int = 8,
-    min_points: int = 4,
+    window: int = WINDOW,
+    min_points: int = MIN_POINTS,
     level: float = 0.95,
 ) -> Prognosis:
     """Fit ``values`` against ``hours`` over the last ``window`` points; hours to the next limit.
@@ -163,8 +166,8 @@ def bias_prognosis(
     values: Sequence[float | None],
     limit: float,
     *,
-    window: int = 8,
-    min_points: int = 4,
+    window: int = WINDOW,
+    min_points: int = MIN_POINTS,
     level: float = 0.95,
 ) -> Prognosis:
     """:func:`prognosis` of a signed estimate (a bias) against the symmetric limits ``±limit``.

@@ -72,7 +72,9 @@ def aircraft_trend(
     sensor: str = Query(..., description="sensor (accel_x ... gyro_z) or channel (gnss_vel_n ...)"),
     metric: str = Query(..., description="numeric field by dotted path, e.g. F_S_max"),
 ) -> Any:
-    """Per-flight series of one metric, its tolerance, and the sensor-replacement markers."""
+    """Per-flight series of one metric, its tolerance, and the sensor-replacement markers; for
+    an IMU sensor also its ``prognosis``: the nearer crossing of its F_S max and bias trends
+    (``statistic`` says which) with both prognoses under ``F_S_max`` and ``bias_mean``."""
     deps.require(principal, "read")
     ac = service.get_aircraft(session, org_id=principal.org_id, tail=tail)
     out = repository.trend(session, aircraft=ac, subject=sensor, metric=metric)
@@ -80,6 +82,13 @@ def aircraft_trend(
         known = repository.known_metrics(session, aircraft=ac, subject=sensor)
         if known and metric not in known:
             raise InvalidInput(f"no metric {metric!r} for {sensor}; known: {', '.join(known)}")
+    if sensor in SENSORS:  # the sensor's prognosis, whichever metric was asked for (issue 17.4)
+        from navhealth.dashboard.outlook_queries import sensor_outlook_of
+        from navhealth.dashboard.sensor_outlook import outlook_json
+
+        out["prognosis"] = outlook_json(
+            sensor_outlook_of(session, aircraft_id=ac.id, sensor=sensor)
+        )
     return JSONResponse(out)  # already plain JSON: skip re-validating 1 000s of points
 
 

@@ -57,6 +57,37 @@ class ModelChange(BaseModel):
     previous_model_source: str | None
 
 
+class StatPrognosisOut(BaseModel):
+    """One statistic's degradation model: a straight line over flight hours to its limit."""
+
+    statistic: str  #: F_S_max | bias_mean
+    #: to_limit | beyond | no_trend | too_few (insufficient data: see ``reason``)
+    status: str
+    hours: float | None  #: predicted flight hours from the latest point to the limit
+    hours_lo: float | None  #: 95 % interval; with to_limit, hours_hi None = no upper bound
+    hours_hi: float | None
+    slope_per_h: float | None
+    slope_se_per_h: float | None
+    n: int  #: points in the fit
+    segment_flights: int  #: flights of the current trend segment
+    limit: float | None  #: the limit aimed at (a bias limit carries the side's sign)
+    limit_name: str | None  #: degraded | failed (F_S), bias (±limit_sigma bias_sigma)
+    #: too_few's reason: no_points | few_points | no_spread | no_limit
+    reason: str | None
+
+
+class BiasPrognosisOut(StatPrognosisOut):
+    bias_limit: float | None  #: limit_sigma x the current sensor model's bias_sigma
+    limit_sigma: float
+
+
+class SensorPrognosisOut(StatPrognosisOut):
+    """The sensor's prognosis: the nearer crossing of its two statistics, and both."""
+
+    F_S_max: StatPrognosisOut
+    bias_mean: BiasPrognosisOut
+
+
 class TrendOut(BaseModel):
     tail: str
     sensor: str
@@ -65,6 +96,8 @@ class TrendOut(BaseModel):
     points: list[TrendPoint]
     replacements: list[dict[str, Any]]
     model_changes: list[ModelChange] = []
+    #: an IMU sensor's prognosis (issue 17.4); absent for a GNSS channel
+    prognosis: SensorPrognosisOut | None = None
 
 
 class FlightPage(BaseModel):
