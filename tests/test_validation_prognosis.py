@@ -80,3 +80,32 @@ def test_plan_is_at_least_twenty_units_and_quick_is_a_prefix():
     )
     for u in full:  # the closed form: the ageing line meets the limit at h*
         assert abs(u["b0"] + u["rate_per_h"] * u["h_star"]) == pytest.approx(u["limit"])
+
+
+@pytest.mark.parametrize("affected", [None, 3])
+def test_study_scores_the_service_prognosis(affected):
+    """One path: the study's answer is the service's bias prognosis of the same points (and,
+    under it, bias_prognosis at the flights' end hours, what the study called before)."""
+    from navhealth.dashboard.point_states import Relation
+    from navhealth.dashboard.sensor_outlook import bias_trend_prognosis
+    from navhealth.diagnostics.prognosis import bias_prognosis
+
+    unit = _unit(-1.0)
+    fl = _flights(unit, at=0.5, affected=affected)
+    for j, f in enumerate(fl):  # scatter about the line, so the interval has a width
+        f["bias_mean"] += (1, -1, 0.5, -0.5)[j % 4] * 0.1 * unit["sigma"]
+    s = study._score(unit, fl)
+    pts = [{"flight": str(f["j"]), "flight_hours": f["hours_start"], "value": f["bias_mean"],
+            "relation": Relation("affected_by", f["affected_by"]) if f["affected_by"] else None}
+           for f in fl]  # fmt: skip
+    svc = bias_trend_prognosis(
+        pts, breaks=[], limit=unit["limit"], duration_h={str(f["j"]): f["hours"] for f in fl}
+    ).prognosis
+    used = [f for f in fl if not f["affected_by"]]
+    direct = bias_prognosis(
+        [f["hours_start"] + f["hours"] for f in used], [f["bias_mean"] for f in used], unit["limit"]
+    )
+    assert s["status"] == svc.status == direct.status == "to_limit"
+    assert (s["hours"], s["lo"], s["hi"]) == (svc.hours, svc.hours_lo, svc.hours_hi)
+    assert svc._replace(limit_name=None) == direct._replace(limit_name=None)
+    assert s["lo"] < s["hours"] < s["hi"]

@@ -6,12 +6,15 @@ Each unit is one IMU axis whose true bias ages linearly with the unit's flight h
 closed-form hour ``h* = (±L - b0) / r``. The unit flies ``K`` simulated flights, each
 analysed by the complete cycle (:func:`navhealth.cycle.analyze_flight`, what the service runs
 on one flight); the per-flight ``bias_mean`` of the report (what the service stores as the
-``bias_mean`` metric) is fed to :func:`navhealth.diagnostics.prognosis.bias_prognosis` the
-way the service's :func:`navhealth.dashboard.sensor_trends.sensor_prognosis` feeds its F_S
-points: a point at each flight's end hour, flights the decision explains by another sensor
-(``affected_by``) left out, the default window and minimum of points. The predicted crossing
-and its 95 % interval are scored against ``h*``. The service's own F_S prognosis
-(``sensor_prognosis`` itself) is run on the same flights and its answers counted beside.
+``bias_mean`` metric) goes through the service's own prognosis,
+:func:`navhealth.dashboard.sensor_outlook.sensor_outlook` (what the aircraft and fleet pages
+and the trends API run): its bias part, :func:`~navhealth.dashboard.sensor_outlook.
+bias_trend_prognosis` (:func:`navhealth.diagnostics.prognosis.bias_prognosis` on the current
+segment's points, each at its flight's end hour, flights the decision explains by another
+sensor, ``affected_by``, left out, the default window and minimum of points), against the
+service's limit ``BIAS_LIMIT_SIGMA * bias_sigma``. The predicted crossing and its 95 %
+interval are scored against ``h*``; the F_S part (the service's F_S prognosis) is counted
+beside.
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ from typing import Any
 import numpy as np
 from common import Check, Context, Section, pyplot, savefig, table
 
+from navhealth.dashboard.sensor_outlook import BIAS_LIMIT_SIGMA, bias_limit
+
 NAME = "prognosis"
 TITLE = "Issue 17 — prognosis: bias degradation model on simulated ageing units"
 SEED0 = 60000  #: flight seeds SEED0 + unit * K + flight; unit draws from SEED0 - 1
@@ -29,7 +34,7 @@ SENSORS = ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")
 T = 1800.0  #: flight length [s]
 K = 8  #: flights per unit (the prognosis window's default length)
 N_UNITS = 48
-LIMIT_SIGMA = 3.0  #: the limit, in the model's bias sigma (the page's bias band)
+LIMIT_SIGMA = BIAS_LIMIT_SIGMA  #: the service's bias limit, in the model's bias sigma
 H_CROSS = (4.5, 8.0)  #: true crossing hour drawn uniformly here (the unit flies K*T/3600 = 4 h)
 B0_SIGMA = 1.0  #: starting bias drawn uniformly in [-B0, B0] sigma (along the drift)
 LEVEL = 0.95
@@ -40,8 +45,10 @@ NOTES = (
     "The design (30-min flights, 8 per unit, the true crossing 0.5–4 h after the last flight, "
     "the split of the horizontal accelerometers from the other axes) was fixed on a pilot of "
     "12 units on seeds 70000–70095, not on the seeds above; nothing was tuned on these. "
-    "`bias_prognosis` has no call site in the service yet (the pages' prognosis, "
-    "`sensor_prognosis`, is of F_S); this study feeds it as `sensor_prognosis` feeds F_S."
+    "The prognosis scored is the service's (`sensor_outlook`, whose bias part "
+    "`bias_trend_prognosis` calls `bias_prognosis`): the aircraft page, the fleet page's "
+    "nearest limit and the trends API's `prognosis` run the same function on the stored "
+    "`bias_mean` points."
 )
 
 
@@ -61,7 +68,7 @@ def _plan_units(quick: bool) -> list[dict[str, Any]]:
         if u >= n:
             continue
         sigma = model.axis(sensor).bias_sigma
-        limit = LIMIT_SIGMA * sigma
+        limit = bias_limit(sigma)  # the service's limit of this model's axis
         b0 = sign * b0_rel * sigma
         rate = (sign * limit - b0) / h_star  # per flight hour
         units.append({"unit": u, "sensor": sensor, "sigma": sigma, "limit": limit, "b0": b0,
@@ -123,27 +130,37 @@ def _clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]
     return lo, hi
 
 
+def _points(flights: list[dict[str, Any]]) -> tuple[list, list, dict[str, float]]:
+    """The flights as the service's trend points (F_S, bias) and their durations."""
+    from navhealth.dashboard.point_states import Relation
+
+    def pts(key: str) -> list[dict[str, Any]]:
+        return [{"flight": str(f["j"]), "flight_hours": f["hours_start"], "value": f[key],
+                 "relation": Relation("affected_by", f["affected_by"]) if f["affected_by"]
+                 else None} for f in flights]  # fmt: skip
+
+    return pts("F_S_max"), pts("bias_mean"), {str(f["j"]): f["hours"] for f in flights}
+
+
 def _score(unit: dict[str, Any], flights: list[dict[str, Any]]) -> dict[str, Any]:
     """The unit's bias prognosis from its flights, against the known crossing."""
-    from navhealth.dashboard.point_states import Relation
-    from navhealth.dashboard.sensor_trends import sensor_prognosis
-    from navhealth.diagnostics.prognosis import bias_prognosis
+    from navhealth.dashboard.sensor_outlook import sensor_outlook
 
     flights = sorted(flights, key=lambda f: f["j"])
-    used = [f for f in flights if not f["affected_by"]]  # sensor_prognosis's rule
+    used = [f for f in flights if not f["affected_by"]]  # the service's rule, for the diagnostics
     hours = [f["hours_start"] + f["hours"] for f in used]  # a point at the flight's end
-    p = bias_prognosis(hours, [f["bias_mean"] for f in used], unit["limit"], level=LEVEL)
-    last = hours[-1] if hours else 0.0
-    true_left = unit["h_star"] - last
-    # the service's own F_S prognosis on the same flights (no closed-form truth: counted only)
-    fs_pts = [{"flight": str(f["j"]), "flight_hours": f["hours_start"], "value": f["F_S_max"],
-               "relation": Relation("affected_by", f["affected_by"]) if f["affected_by"]
-               else None} for f in flights]  # fmt: skip
+    fs_pts, bias_pts, dur = _points(flights)
     tol = flights[-1]["F_S_tol"]
     lim = sorted(((n, tol[m]) for n, m in (("degraded", "F_S_degraded"), ("failed", "F_S_failed"))
                   if tol.get(m) is not None), key=lambda kv: kv[1])  # fmt: skip
-    dur = {str(f["j"]): f["hours"] for f in flights}
-    fs_prog, _ = sensor_prognosis(fs_pts, breaks=[], limits=lim, duration_h=dur)
+    # the service's prognosis of the sensor: its bias part is scored, its F_S part counted
+    outlook = sensor_outlook(fs_pts, bias_pts, breaks=[], limits=lim, bias_sigma=unit["sigma"],
+                             duration_h=dur)  # fmt: skip
+    if outlook.bias_limit != unit["limit"]:  # the units were planned on the service's limit
+        raise RuntimeError(f"bias limit {outlook.bias_limit} != the unit's {unit['limit']}")
+    p, fs_prog = outlook.bias.prognosis, outlook.fs.prognosis
+    last = hours[-1] if hours else 0.0
+    true_left = unit["h_star"] - last
     # the per-flight estimate against the bias the flight carried, and the line's own scatter
     est = np.array([f["bias_mean"] for f in used], float) / unit["sigma"]
     tru = np.array([f["true_mean"] for f in used], float) / unit["sigma"]
@@ -255,7 +272,8 @@ def run(ctx: Context) -> Section:
         f"[{H_CROSS[0]:g}, {H_CROSS[1]:g}] h, sign random. Each flight goes through "
         "`analyze_flight`; its report's `bias_mean` is the point, placed at the flight's end "
         "hour (as the service places its trend points), flights the decision explains by "
-        "another sensor left out; `bias_prognosis` (default window 8, at least 4 points, "
+        "another sensor left out; the service's bias prognosis (`sensor_outlook`'s "
+        "`bias_trend_prognosis`: `bias_prognosis`, default window 8, at least 4 points, "
         "level 0.95) predicts the hours to the limit from the last point. *Covered*: the "
         "interval contains `h* − last hour`; the coverage is over the units with a bounded "
         "interval (`to_limit`), with its two-sided 95 % Clopper-Pearson interval; *error*: "
