@@ -269,3 +269,31 @@ def test_the_aircraft_page_renders_the_comparison_in_both_languages(unit):
     assert "Что изменила смена модели" in page_ru
     assert "модель v2 (после) и модель v1 (до)" in page_ru
     assert english_words(page_ru) == []
+
+
+def test_bias_limit_is_the_current_versions(unit):
+    """The bias prognosis's limit is ±3 bias_sigma of the aircraft's highest model version
+    (the band of the bias trend), not of the model a flight happened to use; a version without
+    a bias sigma gives "insufficient data: no bias limit", not a made-up limit."""
+    from navhealth.dashboard.aircraft_queries import aircraft_view
+    from navhealth.dashboard.outlook_queries import current_models
+    from navhealth.dashboard.sensor_outlook import BIAS_LIMIT_SIGMA
+    from navhealth.fleet import service as fleet
+    from navhealth.fleet.models import Aircraft
+    from navhealth.sensor_model import default_model
+
+    with unit["sessions"]() as s:
+        ac = s.get_one(Aircraft, unit["aircraft_id"])
+        top = fleet.current_model_version(s, aircraft_id=ac.id)
+        assert current_models(s, [ac.id])[ac.id] == top.model == {"imu": {}}  # the fixture's
+        for x in aircraft_view(s, aircraft=ac)["sensors"]:
+            assert x["outlook"].bias_limit is None and x["outlook"].bias.reason == "no_limit"
+        model = default_model()
+        model.axis("gyro_x").bias_sigma *= 2.0
+        v3 = fleet.add_model_version(s, aircraft=ac, model=model.to_dict(), source="manual")
+        assert current_models(s, [ac.id])[ac.id] == v3.model
+        view = aircraft_view(s, aircraft=ac)
+        s.rollback()
+    for x in view["sensors"]:
+        want = BIAS_LIMIT_SIGMA * model.axis(x["sensor"]).bias_sigma
+        assert x["outlook"].bias_limit == pytest.approx(want)

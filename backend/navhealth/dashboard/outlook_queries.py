@@ -49,13 +49,19 @@ def current_models(session: Session, aircraft_ids: Sequence[str]) -> dict[str, d
     ):
         out[ac] = model or {}
     for ac in [a for a, m in out.items() if not m]:
-        used = session.scalar(
-            select(FlightReport.report["model_used"])
+        # the latest report's flight first, then one JSON extraction (not one per flight)
+        latest = session.scalar(
+            select(FlightReport.flight_id)
             .join(Flight, Flight.id == FlightReport.flight_id)
             .where(Flight.aircraft_id == ac)
             .order_by(Flight.start_utc.desc())
             .limit(1)
         )
+        used = None
+        if latest is not None:
+            used = session.scalar(
+                select(FlightReport.report["model_used"]).where(FlightReport.flight_id == latest)
+            )
         out[ac] = used if isinstance(used, dict) else {}
     return out
 
