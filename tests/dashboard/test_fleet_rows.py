@@ -1,7 +1,7 @@
 """The fleet overview over a synthetic organisation (rows written straight into a migrated
 database, no analysis): every unacknowledged advisory of a tail is counted, rows come worst
-first (condition, then hours to the nearest limit), and the nearest limit is the F_S
-prognosis's, with flights another sensor explains left out."""
+first (condition, then hours to the nearest limit), and the nearest limit is the sensor
+prognosis's (the nearer of F_S and bias), with flights another sensor explains left out."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from fastapi.testclient import TestClient
 
 from navhealth.dashboard.fleet_queries import fleet_rows
 from navhealth.db import make_engine, make_sessionmaker
+from navhealth.fleet import service as fleet
 from navhealth.fleet.models import Aircraft
 from navhealth.flights.models import (
     Advisory,
@@ -22,14 +23,17 @@ from navhealth.flights.models import (
     MetricValue,
 )
 from navhealth.main import create_app
+from navhealth.sensor_model import default_model
 
 from .helpers import login, make_org, settings_for
 
 T0 = datetime(2026, 10, 1, 8, 0, 0)
 TOL = {"tolerances.F_S_degraded": 9.8, "tolerances.F_S_failed": 13.0}
+#: worst first: condition, then hours to the nearest limit (G's is its bias's, 2 h)
+ORDER = ["D-FAIL", "E-DEG", "C-FAST", "G-BIAS", "A-SLOW", "B-FLAT", "F-NONE"]
 
 
-def _flight(s, org_id, ac, i, *, condition, fs, state="serviceable", affected_by=None):
+def _flight(s, org_id, ac, i, *, condition, fs, state="serviceable", affected_by=None, bias=None):
     f = Flight(
         org_id=org_id,
         aircraft_id=ac.id,
@@ -54,7 +58,8 @@ def _flight(s, org_id, ac, i, *, condition, fs, state="serviceable", affected_by
             data={"state": state, "F_S_max": fs, "affected_by": affected_by},
         )
     )
-    for metric, value in {"F_S_max": fs, **TOL}.items():
+    metrics = {"F_S_max": fs, **TOL, **({} if bias is None else {"bias_mean": bias})}
+    for metric, value in metrics.items():
         s.add(
             MetricValue(
                 flight_id=f.id,
@@ -75,7 +80,7 @@ def synthetic(tmp_path_factory):
     engine = make_engine(settings.database_url)
     with make_sessionmaker(engine).begin() as s:
         tails = {}
-        for tail in ("A-SLOW", "B-FLAT", "C-FAST", "D-FAIL", "E-DEG", "F-NONE"):
+        for tail in ("A-SLOW", "B-FLAT", "C-FAST", "D-FAIL", "E-DEG", "F-NONE", "G-BIAS"):
             tails[tail] = Aircraft(org_id=org_id, tail=tail)
             s.add(tails[tail])
         s.flush()
@@ -104,6 +109,14 @@ def synthetic(tmp_path_factory):
         s.flush()
         s.add(AdvisoryAction(advisory_id=advs[1].id, kind="acknowledge"))
         _flight(s, org_id, tails["E-DEG"], 0, condition="degraded", fs=11.0, state="degraded")
+        # G: F_S flat, the bias rising 0.5 sigma an hour to 2 sigma at 5 h: 2 h to the model's
+        # 3 sigma (the limit is of the aircraft's current model version)
+        fleet.add_model_version(s, aircraft=tails["G-BIAS"], model=default_model().to_dict(),
+                                source="manual")  # fmt: skip
+        sigma = default_model().axis("accel_x").bias_sigma
+        for i in range(5):
+            _flight(s, org_id, tails["G-BIAS"], i, condition="serviceable",
+                    fs=(2.0, 2.1, 1.9, 2.0, 2.05)[i], bias=0.5 * i * sigma)  # fmt: skip
     yield {"settings": settings, "org_id": org_id, "engine": engine}
     engine.dispose()
 
@@ -112,7 +125,7 @@ def test_rows_worst_first_with_every_open_advisory_and_the_nearest_limit(synthet
     with make_sessionmaker(synthetic["engine"])() as s:
         rows = fleet_rows(s, org_id=synthetic["org_id"])
     by_tail = {r["tail"]: r for r in rows}
-    assert [r["tail"] for r in rows] == ["D-FAIL", "E-DEG", "C-FAST", "A-SLOW", "B-FLAT", "F-NONE"]
+    assert [r["tail"] for r in rows] == ORDER
     # three advisories on two flights, one acknowledged: two open (the latest flight has one)
     assert by_tail["D-FAIL"]["open_advisories"] == 2
     assert by_tail["A-SLOW"]["open_advisories"] == 0
@@ -125,6 +138,10 @@ def test_rows_worst_first_with_every_open_advisory_and_the_nearest_limit(synthet
     assert by_tail["B-FLAT"]["due"] is None  # no significant rise
     assert by_tail["D-FAIL"]["due"]["status"] == "beyond"
     assert by_tail["F-NONE"]["due"] is None and by_tail["F-NONE"]["condition"] is None
+    g = by_tail["G-BIAS"]["due"]  # the bias crosses, F_S does not: the bias is the due
+    assert g["statistic"] == "bias_mean" and g["sensor"] == "accel_x" and g["limit"] == "bias"
+    assert g["status"] == "to_limit" and g["hours"] == pytest.approx(2.0, rel=1e-9)
+    assert all(by_tail[t]["due"]["statistic"] == "F_S_max" for t in ("A-SLOW", "C-FAST"))
 
 
 def test_fleet_page_shows_the_order_counts_and_hours(synthetic):
@@ -133,8 +150,10 @@ def test_fleet_page_shows_the_order_counts_and_hours(synthetic):
         login(client, "f-viewer")
         html = client.get("/").text
     order = re.findall(r'data-tail="([^"]+)"', html)
-    assert order == ["D-FAIL", "E-DEG", "C-FAST", "A-SLOW", "B-FLAT", "F-NONE"]
+    assert order == ORDER
     row = re.search(r'data-tail="C-FAST">(.*?)</tr>', html, re.S).group(1)
     assert "≈ 0.9 h to degraded (accel_x)" in row
+    row = re.search(r'data-tail="G-BIAS">(.*?)</tr>', html, re.S).group(1)
+    assert "≈ 2.0 h to ±3σ bias (accel_x)" in row
     row = re.search(r'data-tail="D-FAIL">(.*?)</tr>', html, re.S).group(1)
     assert "<strong>2</strong>" in row and "beyond failed (accel_x)" in row

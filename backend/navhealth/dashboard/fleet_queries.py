@@ -68,7 +68,7 @@ def fleet_rows(session: Session, *, org_id: str) -> list[dict[str, Any]]:
         session, Flight.id.in_([f.id for f in latest.values() if f is not None])
     )
     maint = maintenance_times(session, ids)
-    due = nearest_limits(session, org_id=org_id, flights=by_ac, events=maint)
+    due = nearest_limits(session, flights=by_ac, events=maint)
     rows = []
     for a in aircraft:
         fl = by_ac.get(a.id, [])
@@ -127,7 +127,6 @@ def open_advisory_counts(session: Session, *, org_id: str) -> dict[str, int]:
 def nearest_limits(
     session: Session,
     *,
-    org_id: str,
     flights: dict[str, list[Any]],
     events: dict[str, list[dict]],
 ) -> dict[str, dict[str, Any]]:
