@@ -162,3 +162,20 @@ def test_page_sentences(lang):
     assert text == t("too_few_few_points", n=3, need=4)
     if lang == "en":
         assert text == "insufficient data: 3 of the 4 flights a trend needs"
+
+
+def test_flights_too_short_to_judge_are_left_out_of_both_fits():
+    """A flight whose result says ``insufficient_data`` carries no trend information: an
+    outlier F_S or bias of a 1-minute log must not make (or break) a prognosis."""
+    bias = [-0.5e-5 - 4e-6 * i for i in range(6)]
+    fs, bs = _pts(FLAT_FS), _pts(bias)
+    base = sensor_outlook(fs, bs, breaks=[], limits=LIMITS, bias_sigma=SIGMA, duration_h=_dur(6))
+    fs[2]["value"], bs[2]["value"] = 40.0, 9e-5  # wild values of a too-short flight
+    wild = sensor_outlook(fs, bs, breaks=[], limits=LIMITS, bias_sigma=SIGMA, duration_h=_dur(6))
+    assert wild.fs.prognosis != base.fs.prognosis  # they would change the fits...
+    fs[2]["insufficient"] = bs[2]["insufficient"] = True
+    kept = sensor_outlook(fs, bs, breaks=[], limits=LIMITS, bias_sigma=SIGMA, duration_h=_dur(6))
+    assert kept.fs.points == kept.bias.points == 5  # ...so they are left out
+    assert kept.chosen.statistic == base.chosen.statistic == "bias_mean"
+    assert kept.bias.prognosis.status == "to_limit"
+    assert kept.bias.prognosis.hours == pytest.approx(base.bias.prognosis.hours, rel=0.3)

@@ -135,6 +135,7 @@ def sensor_outlooks(
                 "flight_hours": before,
                 "value": value,
                 "relation": v.relation if v else None,
+                "insufficient": bool(v and v.insufficient),
             }
         )
     duration_h = {fid: d for fid, (_, d) in info.items()}

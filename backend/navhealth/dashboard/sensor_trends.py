@@ -48,13 +48,15 @@ def flight_verdicts(
 ) -> dict[tuple[str, str], Verdict]:
     """``(flight id, sensor or channel) -> Verdict`` of the stored results matching ``where``
     (conditions on :class:`Flight`, e.g. ``Flight.aircraft_id == x``); with ``related_only``
-    only the results that name a relation (the fleet page needs no more)."""
+    only the results that name a relation or say ``insufficient_data`` (what the fleet page's
+    prognosis leaves out)."""
     data = FlightResult.data
     if related_only:
         where = (
             *where,
             data["affected_by"].as_string().is_not(None)
-            | data["secondary_to"].as_string().is_not(None),
+            | data["secondary_to"].as_string().is_not(None)
+            | data["insufficient_data"].as_boolean().is_(True),
         )
     stmt = (
         select(
@@ -131,13 +133,16 @@ def segment_points(
 
     The segment starts at the latest unit replacement (``breaks``, flight hours); a flight
     whose result the decision explained by another sensor (``affected_by``) is left out: it
-    is that sensor's fault, not this one's trend.
+    is that sensor's fault, not this one's trend; so is a flight whose result says
+    ``insufficient_data`` (``insufficient``: too short or too quiet to judge the sensor, its
+    statistic says nothing about the trend).
     """
     start = segment_start([p["flight_hours"] for p in points], breaks)
     return [
         p
         for p in points[start:]
         if not (p.get("relation") is not None and p["relation"].kind == "affected_by")
+        and not p.get("insufficient")
     ]
 
 
