@@ -38,6 +38,16 @@ class Settings(BaseSettings):
     drain_timeout_s: float = Field(default=30.0, ge=0)
     #: local pool size; 0 means one process per CPU
     pool_workers: int = 0
+    #: processes that validate uploads (the API process never parses a log itself; started at
+    #: the first upload; two, so that one large log does not hold up every other upload)
+    inspect_processes: int = Field(default=2, ge=1)
+    #: an upload's validation read running longer is killed and answered 503 [s]; 0: no limit
+    inspect_timeout_s: float = Field(default=300.0, ge=0)
+    #: an inspection process resident past this after a read is replaced [MiB]; 0: never
+    inspect_recycle_mb: float = Field(default=512.0, ge=0)
+    #: address-space bound of an inspection process [MiB] (a read past it answers 503, not an
+    #: OOM kill on the host); 0: none
+    inspect_max_memory_mb: float = Field(default=0.0, ge=0)
     #: warm the numba kernels in each pool/worker process before the first job
     warmup: bool = True
     #: a job fails for good after this many attempts

@@ -55,6 +55,7 @@ def seed_demo(settings: Any, *, flights: int = 3, analyze: bool = True) -> str:
     from navhealth.flightlog import write_flightlog
     from navhealth.flights import service as flights_service
     from navhealth.flights import tasks
+    from navhealth.flights.inspector import inspect_inline
     from navhealth.flights.models import Flight
     from navhealth.simulation import demo_fleet_plan
     from navhealth.storage import RawStore
@@ -117,6 +118,7 @@ def seed_demo(settings: Any, *, flights: int = 3, analyze: bool = True) -> str:
                 uploaded_by="demo",
                 max_attempts=settings.max_attempts,
                 dispatch=queued.append,
+                inspect=inspect_inline,  # a one-off seeding process: read in place
             )
         lines.append(f"uploaded {fid}: flight {out.flight.id}, job {out.job.id}")
     if analyze and queued:

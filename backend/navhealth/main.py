@@ -94,6 +94,7 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        from navhealth.flights.inspector import Inspector
         from navhealth.worker import Sweeper, make_runner
 
         engine = make_engine(settings.database_url)
@@ -113,6 +114,8 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
         own_runner = runner is None
         app.state.runner = runner or make_runner(settings, sessions)
         app.state.dispatch = app.state.runner.submit
+        # uploads are validated in processes of their own, started at the first upload
+        app.state.inspector = Inspector.from_settings(settings)
         sweeper = Sweeper(settings, sessions, app.state.runner)
         app.state.sweeper = sweeper
         sweeper.start()
@@ -125,6 +128,7 @@ def create_app(settings: Settings | None = None, *, runner: Any = None) -> FastA
         try:
             yield
         finally:
+            app.state.inspector.close()
             sweeper.stop()
             if own_runner:
                 app.state.runner.close()

@@ -10,6 +10,9 @@ Pool processes die with the server (M9): on Linux each one asks the kernel for S
 its parent exits (``prctl(PR_SET_PDEATHSIG)``), and checks that the parent did not already die
 before it asked. The processes are spawned by the pool's own thread, which lives as long as the
 pool (the death signal follows the thread that created the process).
+
+A pool made with ``max_rss_kib`` recycles its processes: one whose resident memory is past the
+bound after a task says so with the task's result and exits; the next task gets a new process.
 """
 
 from __future__ import annotations
@@ -71,8 +74,24 @@ def die_with_parent(parent_pid: int) -> None:
         os._exit(0)
 
 
+def _rss_kib() -> int | None:
+    """Resident memory of this process now [KiB] (Linux ``/proc``; None elsewhere)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return None
+
+
 def _child_main(
-    conn: Connection, parent_pid: int, initializer: Callable[..., None] | None, initargs: tuple
+    conn: Connection,
+    parent_pid: int,
+    initializer: Callable[..., None] | None,
+    initargs: tuple,
+    max_rss_kib: int | None = None,
 ) -> None:
     die_with_parent(parent_pid)
     # Ctrl-C in a terminal reaches the whole process group: the server shuts the pool down
@@ -93,13 +112,21 @@ def _child_main(
             return
         task_id, fn, args = msg
         try:
-            out = ("done", task_id, True, fn(*args))
+            ok, value = True, fn(*args)
         except BaseException as exc:
-            out = ("done", task_id, False, exc)
+            ok, value = False, exc
+        del msg, fn, args  # what the task was given is garbage now, before the RSS is read
+        rss = _rss_kib() if max_rss_kib else None
+        # retiring is said with the result, so the parent hands this process no further task
+        retire = rss is not None and max_rss_kib is not None and rss > max_rss_kib
         try:
-            conn.send(out)
+            conn.send(("done", task_id, ok, value, retire))
         except Exception as exc:  # an unpicklable result or exception
-            conn.send(("done", task_id, False, RuntimeError(f"{out[3]!r} ({exc})")))
+            conn.send(("done", task_id, False, RuntimeError(f"{value!r} ({exc})"), retire))
+        del value
+        if retire:
+            log.info("pool process %d retires: resident %d KiB > %d", os.getpid(), rss, max_rss_kib)
+            return
 
 
 @dataclass
@@ -118,6 +145,7 @@ class _Worker:
     ready: bool = False
     task: _Task | None = None
     deadline: float | None = None
+    retiring: bool = False  # said so with its last result; exits, takes no further task
 
 
 class ProcessPool:
@@ -129,6 +157,9 @@ class ProcessPool:
         Most processes at once.
     initializer, initargs
         Run once in every new process before its first task.
+    max_rss_kib
+        A process whose resident memory exceeds this after a task exits (recycled); None:
+        never.
     """
 
     def __init__(
@@ -137,9 +168,11 @@ class ProcessPool:
         *,
         initializer: Callable[..., None] | None = None,
         initargs: tuple = (),
+        max_rss_kib: int | None = None,
     ) -> None:
         self.size = max(1, size)
         self._initializer, self._initargs = initializer, initargs
+        self._max_rss_kib = max_rss_kib if max_rss_kib and max_rss_kib > 0 else None
         self._mp = multiprocessing.get_context("spawn")
         self._lock = threading.Lock()
         self._queue: deque[_Task] = deque()
@@ -225,7 +258,7 @@ class ProcessPool:
         parent, child = self._mp.Pipe(duplex=True)
         proc = self._mp.Process(
             target=_child_main,
-            args=(child, os.getpid(), self._initializer, self._initargs),
+            args=(child, os.getpid(), self._initializer, self._initargs, self._max_rss_kib),
             name="navhealth-pool-worker",
             daemon=True,
         )
@@ -311,9 +344,11 @@ class ProcessPool:
                             w.ready = True
                             self._failed_spawns = 0
                         elif w.task is not None and msg[1] == w.task.id:
-                            _, _, ok, value = msg
+                            _, _, ok, value, retire = msg
                             settled.append((w.task, _Outcome(ok, value)))
                             w.task, w.deadline = None, None
+                            if retire:
+                                w.retiring, w.ready = True, False
                 except (EOFError, OSError):
                     dead = True
             if dead or w.proc.sentinel in ready or not w.proc.is_alive():
@@ -321,6 +356,8 @@ class ProcessPool:
                 self._remove(w)
                 if w.task is not None:
                     settled.append((w.task, WorkerDied(w.proc.pid, w.proc.exitcode)))
+                elif w.retiring:
+                    log.info("pool process %s recycled (resident memory bound)", w.proc.pid)
                 elif not w.ready:  # its initializer failed: back off, no respawn storm
                     self._failed_spawns += 1
                     log.error("pool process %s exited before it was ready", w.proc.pid)

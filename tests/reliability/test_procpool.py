@@ -27,6 +27,10 @@ def fail() -> None:
     raise KeyError("poison")
 
 
+def whoami() -> int:
+    return os.getpid()
+
+
 def _alive(pid: int) -> bool:
     try:
         with open(f"/proc/{pid}/stat") as fh:
@@ -72,6 +76,18 @@ def test_a_task_over_its_timeout_is_killed_alone(pool):
     assert sibling.result(30) == "ok"
     with pytest.raises(KeyError, match="poison"):
         pool.submit(fail).result(30)
+
+
+def test_a_process_past_its_memory_bound_is_recycled_without_costing_a_task():
+    # 1 KiB: every process is past it after its first task, so each task gets a new process
+    pool = ProcessPool(1, max_rss_kib=1)
+    try:
+        futures = [pool.submit(whoami) for _ in range(3)]  # queued behind a retiring process
+        pids = [f.result(60) for f in futures]
+        assert len(set(pids)) == 3, pids
+        assert _wait(lambda: not any(_alive(p) for p in pids), 10)
+    finally:
+        pool.shutdown()
 
 
 def test_shutdown_stops_every_process_and_fails_running_tasks(pool):

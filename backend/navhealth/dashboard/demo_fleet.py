@@ -189,6 +189,7 @@ def seed_direct(settings: Any, org_id: str) -> None:
     from navhealth.db import make_engine, make_sessionmaker
     from navhealth.flights import service as flights_service
     from navhealth.flights import tasks
+    from navhealth.flights.inspector import inspect_inline
     from navhealth.storage import RawStore
 
     plan = demo_plan()
@@ -216,6 +217,7 @@ def seed_direct(settings: Any, org_id: str) -> None:
                         uploaded_by="demo",
                         max_attempts=settings.max_attempts,
                         dispatch=queued.append,
+                        inspect=inspect_inline,  # a one-off seeding process: read in place
                     )
                 outcome = [tasks.run_job(job, ctx) for job in queued]
                 print(f"  [{n}/{len(todo)}] {flight_name(plan, i, j)}: {outcome}", flush=True)

@@ -80,6 +80,7 @@ async def upload_file(request: Request, session: deps.DbSession) -> Response:
             uploaded_by=page.user.id,
             max_attempts=settings.max_attempts,
             dispatch=app.state.dispatch,
+            inspect=app.state.inspector.inspect,
             max_upload_bytes=settings.max_upload_bytes,
             file_name=file_name,
         )

@@ -114,6 +114,7 @@ async def upload_flight(
             uploaded_by=principal.id,
             max_attempts=settings.max_attempts,
             dispatch=app.state.dispatch,
+            inspect=app.state.inspector.inspect,
             max_upload_bytes=settings.max_upload_bytes,
             file_name=file_name,
         )

@@ -10,7 +10,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
@@ -25,6 +25,9 @@ from .models import Flight, FlightReport, IdempotencyKey, Job
 
 # the results' code lives in .results; callers (and tests that stub it) use service.store_results
 from .results import STATE_ORDER, condition_of, numeric_fields, store_results  # noqa: F401
+
+if TYPE_CHECKING:
+    from .inspector import Inspect
 
 log = logging.getLogger(__name__)
 
@@ -91,6 +94,7 @@ def register_upload(
     uploaded_by: str | None,
     max_attempts: int,
     dispatch: Dispatch,
+    inspect: Inspect,
     max_upload_bytes: int | None = None,
     file_name: str | None = None,
 ) -> UploadOutcome:
@@ -101,9 +105,11 @@ def register_upload(
     an unrecognised format. The temp file is always consumed: moved into the store or removed.
     The job is sent with ``dispatch(job_id)`` only after the transaction commits; a rollback
     removes the file if this upload created it. ``max_upload_bytes`` scales the archive
-    expansion limits (:func:`navhealth.flightlog.limits.for_upload`).
+    expansion limits (:func:`navhealth.flightlog.limits.for_upload`). ``inspect`` reads and
+    validates the log (the server's :meth:`navhealth.flights.inspector.Inspector.inspect`, in
+    processes of its own; raises the 422 of an invalid log, or 503 when it cannot finish).
     """
-    from navhealth.flightlog import DEFAULT_LIMITS, FlightLogError, detect_format, read_any
+    from navhealth.flightlog import DEFAULT_LIMITS
     from navhealth.flightlog.limits import for_upload
 
     limits = DEFAULT_LIMITS if max_upload_bytes is None else for_upload(max_upload_bytes)
@@ -116,13 +122,7 @@ def register_upload(
             )
         explicit = _parse_explicit_model(fields.get("model"))
         overrides = {k: fields[k] for k in ("tail", "flight_id", "start_utc") if fields.get(k)}
-        try:
-            flight_log = read_any(upload.path, limits=limits, **overrides)
-        except FlightLogError as exc:
-            raise InvalidFlightLog(
-                f"invalid flight log: {len(exc.problems)} problem(s)", problems=exc.to_json()
-            ) from None
-        m = flight_log.manifest
+        m = inspect(upload.path, limits, overrides)
         try:
             start = parse_utc(m.start_utc)
         except ValueError:
@@ -173,7 +173,6 @@ def register_upload(
                 f"flight {m.tail} {m.flight_id} exists as {clash.id} with different content",
                 flight=clash.id,
             )
-        fmt = detect_format(upload.path) or "unknown"
     except BaseException:
         upload.discard()
         raise
@@ -194,10 +193,10 @@ def register_upload(
         tail=m.tail,
         flight_id=m.flight_id,
         start_utc=start,
-        duration_s=float(flight_log.duration_s),
+        duration_s=m.duration_s,
         sha256=stored.sha256,
         size_bytes=stored.size,
-        format=fmt,
+        format=m.format,
         imu_serial=m.imu_serial,
         gnss_serial=m.gnss_serial,
         read_options=overrides,
