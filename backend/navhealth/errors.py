@@ -98,7 +98,7 @@ _DESCRIPTIONS = {
     415: "unsupported content type",
     422: "invalid input or flight log (`problems` lists each)",
     429: "too many failed sign-ins (see Retry-After)",
-    503: "database busy or unreachable (see Retry-After)",
+    503: "database busy or unreachable, or an upload check that could not finish (Retry-After)",
 }
 
 

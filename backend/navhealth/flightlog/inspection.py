@@ -72,8 +72,15 @@ def inspect_log(
     LogSummary or InvalidLog
         The summary of a valid log, or every problem of an invalid one.
     """
+    o = overrides or {}
     try:
-        log = read_any(path, limits=limits, **(overrides or {}))
+        log = read_any(
+            path,
+            limits=limits,
+            tail=o.get("tail"),
+            flight_id=o.get("flight_id"),
+            start_utc=o.get("start_utc"),
+        )
     except FlightLogError as exc:
         return InvalidLog(exc.to_json(), os.getpid())
     m = log.manifest
