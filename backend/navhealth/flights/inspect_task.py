@@ -1,9 +1,8 @@
 """What an inspection process runs; imports nothing at module level.
 
-The pool pickles these functions by reference, so the API process imports this module and the
-inspection process imports it again: the reader (numpy, numba) is imported inside the
-functions, so it is loaded only where a log is read, and the inspection process loads no web
-code (:mod:`navhealth.flights.inspector` keeps that side).
+The pool pickles these functions by reference, so the inspection process imports this module
+by name: it holds no web code (the API side, :mod:`navhealth.flights.inspector`, imports the
+settings, the HTTP errors and FastAPI), and the reader is imported inside the functions.
 """
 
 from __future__ import annotations

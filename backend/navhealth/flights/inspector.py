@@ -33,7 +33,7 @@ from navhealth.procpool import ProcessPool, TaskTimedOut, WorkerDied
 
 from . import inspect_task
 
-if TYPE_CHECKING:  # the reader (numpy, numba) is imported where a log is read, not here
+if TYPE_CHECKING:  # imported when first needed: importing this module stays light
     from navhealth.flightlog.inspection import InvalidLog, LogSummary
     from navhealth.flightlog.limits import Limits
 
