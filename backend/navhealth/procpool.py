@@ -330,7 +330,7 @@ class ProcessPool:
         now = time.monotonic()
         for w in list(self._workers):
             dead = False
-            if w.conn in ready:
+            if w.conn in ready or w.proc.sentinel in ready:  # a retiring one sent, then exited
                 try:
                     while w.conn.poll():
                         try:

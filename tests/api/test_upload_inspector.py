@@ -35,6 +35,20 @@ def hang(path: str, limits, overrides) -> None:
     time.sleep(3600)
 
 
+@pytest.fixture(scope="module", autouse=True)
+def quiet_after(service):
+    """Wait for this module's analyses to end: a test after it may need the database idle
+    (tests/api/test_db_availability.py takes SQLite's write lock with no wait)."""
+    client = service[0]
+    yield
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 300:
+        jobs = client.get("/healthz").json().get("jobs", {})
+        if not jobs.get("queued") and not jobs.get("running"):
+            return
+        time.sleep(0.5)
+
+
 @pytest.fixture
 def org(settings):
     return make_org(settings.database_url)
