@@ -386,7 +386,7 @@ def analyze_flight(
         name: correction_cusum(
             rec.t,
             rec.x[:, I_SENSORS + s],
-            rec.P_prior_diag[:, I_SENSORS + s] - rec.P_diag[:, I_SENSORS + s],
+            rec.P_prior_sensor_diag[:, s] - rec.P_diag[:, I_SENSORS + s],
         )
         for s, name in enumerate(SENSORS)
         if decisions[name].state != "serviceable"

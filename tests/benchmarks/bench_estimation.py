@@ -172,6 +172,7 @@ def _baseline(rec, n_epochs: int):
     kf.x = np.zeros((n, 1))
     kf.P = U0 @ np.diag(d0) @ U0.T
     h = np.zeros(n)
+    s_a = rec.s_a  # dense (E, 7), built on access
     x_post = np.zeros((n_epochs, n))
     P_post = np.zeros((n_epochs, n, n))
     P_prior = np.zeros((n_epochs, n, n))
@@ -189,8 +190,8 @@ def _baseline(rec, n_epochs: int):
             if rec.used[i, j] != 1:
                 continue
             K.build_h(j, rec.lever_n[i], rec.ci, h)
-            if rec.s_a[i, j] != 1.0:
-                kf.P = kf.P * rec.s_a[i, j]
+            if s_a[i, j] != 1.0:
+                kf.P = kf.P * s_a[i, j]
             z = rec.nu[i, j] + h @ kf.x[:, 0]
             kf.update(np.array([[z]]), R=rec.r_eff[i, j], H=h[None, :].copy())
         x_post[i] = kf.x[:, 0]
@@ -214,10 +215,14 @@ def _truncate(rec, n_epochs: int):
         for f in dataclasses.fields(rec)
         if isinstance(getattr(rec, f.name), np.ndarray)
         and getattr(rec, f.name).shape[:1] == (rec.n_epochs,)
-        and f.name not in ("ci", "cf")
+        and f.name not in ("ci", "cf", "sa_at", "sa_val")
     }
     c = math.ceil(n_epochs / rec.options.checkpoint)
-    return dataclasses.replace(rec, ckpt_U=rec.ckpt_U[:c], ckpt_d=rec.ckpt_d[:c], **per_epoch)
+    keep = rec.sa_at < n_epochs * len(rec.channels)  # the inflations, by flat index i * 7 + j
+    return dataclasses.replace(
+        rec, ckpt_U=rec.ckpt_U[:c], ckpt_d=rec.ckpt_d[:c], sa_at=rec.sa_at[keep],
+        sa_val=rec.sa_val[keep], **per_epoch,
+    )  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------

@@ -153,13 +153,16 @@ def _truncate(rec, E, start=0):
     fields = {}
     for f in dataclasses.fields(rec):
         v = getattr(rec, f.name)
-        if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == rec.n_epochs:
+        if f.name in ("sa_at", "sa_val"):  # the inflations' list, by flat index i * 7 + j
+            keep = (rec.sa_at >= start * 7) & (rec.sa_at < (start + E) * 7)
+            v = v[keep] - start * 7 if f.name == "sa_at" else v[keep]
+        elif isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == rec.n_epochs:
             v = v[start : start + E].copy()
         fields[f.name] = v
     return type(rec)(**fields)
 
 
-@pytest.mark.parametrize("timing", ["aligned", "async_lever"])
+@pytest.mark.parametrize("timing", ["aligned", "async_lever", "inflating"])
 def test_closed_loop_smoother_equals_generic_mbf(timing):
     """The recompute-from-checkpoint INS smoother equals the generic, separately tested mBF.
 
@@ -167,20 +170,30 @@ def test_closed_loop_smoother_equals_generic_mbf(timing):
     rebuilt here by replaying the recorded updates through the public Bierman wrapper.
     ``async_lever``: fixes between IMU samples at 20 Hz with jitter and a 10 m lever arm, on
     the 400 epochs around the flight's fastest rotation (the lever velocity rows matter).
+    ``inflating``: a 2000-sigma accelerometer ramp makes the filter inflate its prior at most
+    velocity updates (thousands of entries in the record's list of inflations, which the
+    kernel grows as it goes), on the 400 epochs from just before the first one.
     """
     model = default_model()
+    start = 0
     if timing == "aligned":
         log = simulate_flight(duration_s=600.0, seed=9)
-        start = 0
+    elif timing == "inflating":
+        log = simulate_flight(duration_s=600.0, seed=9, faults=["accel_x:ramp:100:2000sigma"])
     else:
         log = simulate_flight(duration_s=600.0, seed=9, gnss_hz=20.0, gnss_phase_s=0.0137,
                               gnss_jitter_s=0.002, lever_arm_m=(10.0, 1.0, -2.0))  # fmt: skip
     rec = run_forward(log, model, FilterOptions(checkpoint=1, keep_covariance=True))
-    if timing != "aligned":
+    if timing == "inflating":
+        assert rec.sa_at.size > 1000
+        start = int(rec.sa_at[0] // 7) - 20
+    elif timing != "aligned":
         rate = np.linalg.norm(rec.lin[:, 21:24], axis=1)
         start = int(np.clip(np.argmax(rate) - 200, 0, rec.n_epochs - 400))
         assert np.abs(rec.lever_n[start : start + 400, 3:]).max() > 0.1  # m/s
     rec = _truncate(rec, 400, start)
+    if timing == "inflating":
+        assert 100 < rec.sa_at.size < 400 * 7 and np.all(rec.sa_val > 1.0)
     E, n = rec.x.shape
     m = 7
     layout = rec.layout
@@ -193,6 +206,7 @@ def test_closed_loop_smoother_equals_generic_mbf(timing):
     alpha = np.full((E, m), np.inf)
     U_post = np.zeros((E, n, n))
     d_post = np.zeros((E, n))
+    s_a = rec.s_a  # (dense, built on access)
     for i in range(E):
         if i + 1 < E:
             Phi[i] = transition_matrix(rec.lin[i + 1], layout, cfg)[1]
@@ -203,7 +217,7 @@ def test_closed_loop_smoother_equals_generic_mbf(timing):
             build_h(j, rec.lever_n[i], rec.ci, H[i, j])
             if not rec.used[i, j]:
                 continue
-            d = d * rec.s_a[i, j]
+            d = d * s_a[i, j]
             up = bierman_update(np.zeros(n), U, d, H[i, j], rec.r_eff[i, j], 0.0)
             U, d, Kg[i, j], alpha[i, j] = up.U, up.d, up.K, up.alpha
         U_post[i], d_post[i] = U, d

@@ -17,6 +17,7 @@ from navhealth.estimation._model_kernels import (  # noqa: F401 (re-exported)
     CF_ND_A,
     CF_ND_G,
     CF_Q_SF,
+    CF_R_GNSS,
     CF_R_MIN,
     CF_SIG_A,
     CF_SIG_BARO,
@@ -29,6 +30,7 @@ from navhealth.estimation._model_kernels import (  # noqa: F401 (re-exported)
     CI_ADAPTIVE,
     CI_BARO,
     CI_CKPT,
+    CI_GNSS_FLOOR,
     CI_N,
     CI_ROBUST,
     CI_SA,
@@ -58,6 +60,7 @@ from navhealth.estimation._model_kernels import (  # noqa: F401 (re-exported)
     build_F,
     build_h,
     build_transition,
+    gnss_fix,
     omega_in_n,
 )
 from navhealth.estimation._smoother_kernels import (
@@ -114,10 +117,11 @@ def _capped_inflation(U, d, h, nu, alpha_nom, r_nom, mode, cf, pd):
 @numba.njit(cache=True)
 def ins_forward(
     t, dv, dth, nav0, epoch_k, epoch_t,
-    gnss_ep, gnss_t, gnss_llh, gnss_vel, gnss_r, air_ep, air_t, air_alt, air_r, lever_b,
+    gnss_ep, gnss_t, gnss_lat_deg, gnss_lon_deg, gnss_alt, gnss_vel, gnss_sig_pos, gnss_sig_vel,
+    air_ep, air_t, air_alt, air_r, lever_b,
     ci, cf, U0, d0,
     rec_lin, rec_x, rec_nav, rec_est, rec_pdiag, rec_pprior, rec_lever,
-    rec_nu, rec_rnom, rec_reff, rec_w, rec_sa, rec_alpha, rec_beta, rec_used, rec_tmeas,
+    rec_nu, rec_rnom, rec_reff, rec_w, rec_alpha, rec_beta, rec_used, rec_tmeas,
     ckpt_U, ckpt_d, full_U, full_d,
 ):  # fmt: skip
     """Closed-loop forward pass: mechanization at IMU rate, U-D filter at epoch rate.
@@ -134,11 +138,17 @@ def ins_forward(
     GNSS observations include the lever arm l (body): position C_nb l and velocity
     C_nb (omega_nb_b x l), omega_nb_b = omega_ib_b - C_bn omega_in_n with omega_ib_b the
     corrected rate of the IMU step that ends at the fix; rec_lever[i] = [C_nb l, C_nb
-    (omega_nb_b x l)] is what build_h and the smoother use.
+    (omega_nb_b x l)] is what build_h and the smoother use. A fix's position in radians and
+    its variances come from :func:`_model_kernels.gnss_fix` (degrees and per-fix sigmas as
+    the log holds them, sig arrays with 0 rows when it has none).
     rec_est holds the running sensor-error estimates (biases, scale factors, baro bias) after
-    the epoch's feedback; rec_x the error-state estimate before the reset (x_{i|i}).
+    the epoch's feedback; rec_x the error-state estimate before the reset (x_{i|i}); rec_pprior
+    the prior variances of the sensor-error states (columns as rec_est).
     full_U/full_d receive the posterior factors of every epoch when their first dimension is E
     (tests and consistency checks), and are ignored when it is 0.
+    Returns (sa_at, sa_val): the prior inflations s_a != 1 that were applied, at flat index
+    i * N_CHANNELS + j in ascending order (few or none on most flights, so they are not
+    stored per epoch and channel).
     """
     n = ci[CI_N]
     p = n - 3
@@ -183,6 +193,11 @@ def ins_forward(
     acc = np.zeros(9)
     w_ib = np.zeros(3)
     w_in = np.zeros(3)
+    llh = np.zeros(3)
+    r_g = np.zeros(6)
+    sa_n = 0
+    sa_at = np.zeros(64, dtype=np.int64)
+    sa_val = np.zeros(64)
     k_prev = 0
     t_prev = epoch_t[0]
     for i in range(E):
@@ -226,7 +241,11 @@ def ins_forward(
             _dcm(nav, C)
             for a in range(3):  # the rate of the first interval, which a split leaves alone
                 w_ib[a] = dth[1, a] / (t[1] - t[0])
-        ud_diag(U, d, rec_pprior[i])  # prior variances: P- - P+ is the variance of x_{i|i}
+        # prior variances of the sensor-error states (P- - P+ is the variance of x_{i|i});
+        # the navigation states' are not read by anyone
+        ud_diag(U, d, pd)
+        for a in range(n - N_NAV):
+            rec_pprior[i, a] = pd[N_NAV + a]
         if ckpt > 0 and i % ckpt == 0:
             c_i = i // ckpt
             for a in range(n):
@@ -248,15 +267,17 @@ def ins_forward(
         rec_tmeas[i, 0] = np.nan
         rec_tmeas[i, 1] = np.nan
         if g_sel >= 0:
+            gnss_fix(g_sel, gnss_lat_deg, gnss_lon_deg, gnss_alt, gnss_sig_pos, gnss_sig_vel,
+                     ci, cf, llh, r_g)  # fmt: skip
             lag = t_e - gnss_t[g_sel]  # INS extrapolated back to the fix time (|lag| ~ 0)
-            z[0] = (nav[0] - gnss_llh[g_sel, 0]) * (R_M + nav[2]) + lever_n[0] - nav[3] * lag
-            z[1] = (nav[1] - gnss_llh[g_sel, 1]) * (R_N + nav[2]) * math.cos(nav[0])
+            z[0] = (nav[0] - llh[0]) * (R_M + nav[2]) + lever_n[0] - nav[3] * lag
+            z[1] = (nav[1] - llh[1]) * (R_N + nav[2]) * math.cos(nav[0])
             z[1] += lever_n[1] - nav[4] * lag
-            z[2] = -(nav[2] - gnss_llh[g_sel, 2]) + lever_n[2] - nav[5] * lag
+            z[2] = -(nav[2] - llh[2]) + lever_n[2] - nav[5] * lag
             for a in range(3):
                 z[3 + a] = nav[3 + a] + lever_n[3 + a] - gnss_vel[g_sel, a]
             for j in range(6):
-                rnom[j] = max(gnss_r[g_sel, j], cf[CF_R_MIN])
+                rnom[j] = max(r_g[j], cf[CF_R_MIN])
                 avail[j] = not (math.isnan(z[j]) or math.isnan(rnom[j]))
             rec_tmeas[i, 0] = gnss_t[g_sel]
         a_sel = -1
@@ -279,7 +300,6 @@ def ins_forward(
             rec_w[i, j] = np.nan
             rec_reff[i, j] = np.nan
             rec_rnom[i, j] = np.nan
-            rec_sa[i, j] = 1.0
             if not avail[j]:
                 continue
             build_h(j, lever_n, ci, h)
@@ -324,7 +344,17 @@ def ins_forward(
             rec_beta[i, j] = beta
             rec_w[i, j] = stats[2]
             rec_reff[i, j] = stats[3]
-            rec_sa[i, j] = s_a
+            if s_a != 1.0:
+                if sa_n == sa_at.shape[0]:  # grow the list of inflations (doubling)
+                    at2 = np.zeros(2 * sa_n, dtype=np.int64)
+                    val2 = np.zeros(2 * sa_n)
+                    at2[:sa_n] = sa_at
+                    val2[:sa_n] = sa_val
+                    sa_at = at2
+                    sa_val = val2
+                sa_at[sa_n] = i * N_CHANNELS + j
+                sa_val[sa_n] = s_a
+                sa_n += 1
             rec_used[i, j] = 1 if ok else 0
         # ---- record, feed back, reset ----
         ud_diag(U, d, rec_pdiag[i])
@@ -341,18 +371,20 @@ def ins_forward(
             rec_nav[i, a] = nav[a]
         k_prev = k_end
         t_prev = t_e
+    return sa_at[:sa_n].copy(), sa_val[:sa_n].copy()
 
 
 @numba.njit(cache=True)
 def ins_smooth(
-    rec_lin, rec_nu, rec_reff, rec_sa, rec_used, rec_lever, ci, cf, ckpt_U, ckpt_d,
+    rec_lin, rec_nu, rec_reff, sa_at, sa_val, rec_used, rec_lever, ci, cf, ckpt_U, ckpt_d,
     out_dx, out_dPdiag, out_blocks, block_start, lag_states, lag_step, lag_stride, out_lag,
 ):  # fmt: skip
     """Modified Bryson-Frazier smoother over the closed-loop record (ALGORITHMS 3.1).
 
     The covariance factors are not stored per epoch: each checkpoint segment is recomputed
     forward from its stored prior (the covariance recursion does not depend on the data), and
-    the gains K_j are regenerated by the same Bierman updates, bit for bit. Outputs:
+    the gains K_j are regenerated by the same Bierman updates, bit for bit, with the prior
+    inflations (sa_at, sa_val: see :func:`ins_forward`) re-applied. Outputs:
     out_dx[i] = x_{i|i} - x_{i|E} = P_{i|i} lambda_i, out_dPdiag[i] = diag(P Lambda P),
     out_blocks[i, b] = the 3x3 block of P Lambda P starting at state block_start[b].
     When out_lag has Q > 0 rows, also the smoothing errors' lag covariance of the states
@@ -400,6 +432,7 @@ def ins_smooth(
         b0 = min(a0 + ckpt, E)
         U = ckpt_U[s].copy()
         d = ckpt_d[s].copy()
+        p_sa = np.searchsorted(sa_at, a0 * N_CHANNELS)  # first inflation of the segment
         # ---- forward recompute of the segment's covariance factors and gains ----
         for i in range(a0, b0):
             if i > a0:
@@ -416,9 +449,12 @@ def ins_smooth(
                 if rec_used[i, j] == 0:
                     continue
                 build_h(j, rec_lever[i], ci, h)
-                if rec_sa[i, j] != 1.0:
+                key = i * N_CHANNELS + j
+                while p_sa < sa_at.shape[0] and sa_at[p_sa] < key:
+                    p_sa += 1  # (an inflation of an update that was then not used)
+                if p_sa < sa_at.shape[0] and sa_at[p_sa] == key:
                     for k in range(n):
-                        d[k] *= rec_sa[i, j]
+                        d[k] *= sa_val[p_sa]
                 for k in range(n):
                     xd[k] = 0.0
                 abuf[i - a0, j] = bierman_update(xd, U, d, h, rec_reff[i, j], 0.0, Kbuf[i - a0, j])

@@ -45,7 +45,8 @@ CI_ADAPTIVE = 5  # 1: prior inflation while the channel's window F exceeds eta^2
 CI_WINDOW = 6  # window length N (samples) of the adaptive trigger
 CI_CKPT = 7  # checkpoint interval (epochs) of the covariance record
 CI_USE_BARO = 8  # 1: process baro_alt (needs the baro state)
-CI_SIZE = 9
+CI_GNSS_FLOOR = 9  # 1: the model's GNSS variances floor the per-fix ones
+CI_SIZE = 10
 
 CF_TAU_A = 0  # (3) accelerometer Gauss-Markov correlation times [s]
 CF_TAU_G = 3  # (3) gyro
@@ -60,13 +61,18 @@ CF_THR = 21  # adaptive threshold chi2_thr (gamma^2)
 CF_ETA2 = 22  # window tolerance eta^2_N of the adaptive trigger
 CF_Q_SF = 23  # scale-factor random-walk PSD [1/s]
 CF_R_MIN = 24  # floor on any channel's variance
-CF_SIZE = 25
+CF_R_GNSS = 25  # (6) the model's GNSS variances (position NED [m^2], velocity NED [m^2/s^2])
+CF_SIZE = 31
 
 N_CHANNELS = 7  # gnss_pos_n, _e, _d, gnss_vel_n, _e, _d, baro_alt (fixed processing order)
 N_NAV = 9  # delta r (3), delta v (3), phi (3)
 I_PHI = 6
 I_BA = 9
 I_BG = 12
+
+#: np.radians(x) is x times this constant (numpy's deg2rad), so the kernel converts a fix's
+#: latitude and longitude to the same bits as run_forward's former np.radians of the columns
+DEG2RAD = float(np.radians(1.0))
 
 
 @numba.njit(cache=True)
@@ -276,6 +282,33 @@ def build_h(j, lever_n, ci, h):
     else:  # z = h_ins - (baro - b_hat) = -delta r_d - x_baro
         h[2] = -1.0
         h[ci[CI_BARO]] = -1.0
+
+
+@numba.njit(cache=True)
+def gnss_fix(g, lat_deg, lon_deg, alt, sig_pos, sig_vel, ci, cf, llh, r):
+    """Position (lat, lon in rad, h) and the six variances of GNSS fix g.
+
+    Per fix, so that a long flight's (G, 3) and (G, 6) float64 copies are never made (they
+    were 26 MB at 10 h / 10 Hz, freed after the pass but left as holes in the heap). The
+    values are those run_forward used to build for every fix at once: ``np.radians`` of the
+    degrees, the squared per-fix sigmas (the model's variances when the log has none) and,
+    with ``ci[CI_GNSS_FLOOR]``, their ``np.maximum`` with the model's (NaN stays NaN).
+    ``sig_pos`` / ``sig_vel`` have 0 rows when the log has no per-fix sigmas.
+    """
+    llh[0] = lat_deg[g] * DEG2RAD
+    llh[1] = lon_deg[g] * DEG2RAD
+    llh[2] = alt[g]
+    if sig_pos.shape[0] == 0:
+        for j in range(6):
+            r[j] = cf[CF_R_GNSS + j]
+        return
+    for a in range(3):
+        r[a] = sig_pos[g, a] * sig_pos[g, a]
+        r[3 + a] = sig_vel[g, a] * sig_vel[g, a]
+    if ci[CI_GNSS_FLOOR] == 1:
+        for j in range(6):
+            if r[j] < cf[CF_R_GNSS + j]:
+                r[j] = cf[CF_R_GNSS + j]
 
 
 @numba.njit(cache=True)

@@ -192,8 +192,9 @@ def smooth(
         stride = max(1, int(math.ceil(Lg * step / LAG_CHAINS)))
         lag_cov = np.full(((E - 1) // stride + 1, Lg + 1, states.size), np.nan)
     K.ins_smooth(
-        record.lin, record.nu, record.r_eff, record.s_a, record.used, record.lever_n,
-        record.ci, record.cf, record.ckpt_U, record.ckpt_d, dx, dP, blocks, block_start,
+        record.lin, record.nu, record.r_eff, record.sa_at, record.sa_val, record.used,
+        record.lever_n, record.ci, record.cf, record.ckpt_U, record.ckpt_d, dx, dP, blocks,
+        block_start,
         states if states.size else np.zeros(1, np.int64), step, stride, lag_cov,
     )  # fmt: skip
     return SmoothedFlight(

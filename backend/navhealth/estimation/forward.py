@@ -142,13 +142,16 @@ class ForwardRecord:
     nav: FloatArray  #: (E, 10) corrected navigation state [lat, lon, h, v_n, q_nb]
     est: NDArray[np.float32]  #: (E, n - 9) running sensor-error estimates after feedback
     P_diag: NDArray[np.float32]  #: (E, n) diag P_{i|i}
-    P_prior_diag: NDArray[np.float32]  #: (E, n) diag P_{i|i-1}
+    #: (E, n - 9) diag P_{i|i-1} of the sensor-error states (columns as ``est``)
+    P_prior_sensor_diag: NDArray[np.float32]
     lever_n: FloatArray  #: (E, 6) [C_nb l, C_nb (omega_nb_b x l)] at the measurement
     nu: FloatArray  #: (E, 7) innovations (NaN where no update)
     r_nom: NDArray[np.float32]  #: (E, 7) nominal variances
     r_eff: FloatArray  #: (E, 7) variances actually applied (r / w)
     weight: NDArray[np.float32]  #: (E, 7) robust weights
-    s_a: FloatArray  #: (E, 7) prior inflation factors (1 = none)
+    #: (S,) flat index i * 7 + j (ascending) of each update whose prior was inflated
+    sa_at: NDArray[np.int64]
+    sa_val: FloatArray  #: (S,) its inflation factor s_a != 1 (dense view: ``s_a``)
     alpha: NDArray[np.float32]  #: (E, 7) nominal innovation variances h P h' + r_nom
     beta: NDArray[np.float32]  #: (E, 7) nu^2 / alpha (nominal r, ALGORITHMS 1.3)
     used: NDArray[np.int8]  #: (E, 7) 1 where the channel updated the state
@@ -168,6 +171,18 @@ class ForwardRecord:
     def nbytes(self) -> int:
         """Size of the record's arrays in bytes."""
         return sum(v.nbytes for v in vars(self).values() if isinstance(v, np.ndarray))
+
+    @property
+    def s_a(self) -> FloatArray:
+        """(E, 7) prior inflation factors, 1 where none (built from sa_at / sa_val on each access).
+
+        The record keeps only the inflated updates: the filter inflates on a persistent misfit
+        only (``FilterOptions.eta2``), so on most flights there are none, and a dense float64
+        array would be 20 MB of ones per 10 h flight.
+        """
+        out = np.ones((self.n_epochs, len(self.channels)))
+        out.reshape(-1)[self.sa_at] = self.sa_val
+        return out
 
     @property
     def n_epochs(self) -> int:
@@ -190,6 +205,7 @@ def _config(model: SensorModel, layout: StateLayout, options: FilterOptions, use
     ci[K.CI_WINDOW] = options.window
     ci[K.CI_CKPT] = options.checkpoint
     ci[K.CI_USE_BARO] = 1 if use_baro else 0
+    ci[K.CI_GNSS_FLOOR] = 1 if options.gnss_sigma_floor else 0
     cf = np.zeros(K.CF_SIZE)
     for a, ax in enumerate("xyz"):
         acc = getattr(model.accel, ax)
@@ -208,6 +224,8 @@ def _config(model: SensorModel, layout: StateLayout, options: FilterOptions, use
     cf[K.CF_ETA2] = options.eta2
     cf[K.CF_Q_SF] = options.q_scale_factor
     cf[K.CF_R_MIN] = options.r_min
+    cf[K.CF_R_GNSS : K.CF_R_GNSS + 3] = np.square(model.gnss.pos_sigma_m)
+    cf[K.CF_R_GNSS + 3 : K.CF_R_GNSS + 6] = np.square(model.gnss.vel_sigma_mps)
     return ci, cf
 
 
@@ -303,14 +321,13 @@ def run_forward(
     U0 = np.eye(n)
     d0 = sig0**2
 
-    # GNSS: positions in radians, variances from the log's sigmas or the model
-    llh = np.column_stack([np.radians(gnss.lat_deg), np.radians(gnss.lon_deg), gnss.alt_m])
-    r_g = np.empty((len(gnss.t), 6))
-    r_g[:, :3] = np.square(model.gnss.pos_sigma_m)
-    r_g[:, 3:] = np.square(model.gnss.vel_sigma_mps)
+    # GNSS: the kernel converts each fix to radians and variances (from the log's sigmas, or
+    # the model's in cf; _model_kernels.gnss_fix) instead of whole-flight copies made here
+    f64 = np.ascontiguousarray
     if gnss.sigma_pos is not None and gnss.sigma_vel is not None:
-        r_log = np.column_stack([gnss.sigma_pos, gnss.sigma_vel]) ** 2
-        r_g = np.maximum(r_log, r_g) if options.gnss_sigma_floor else r_log
+        sig_pos, sig_vel = f64(gnss.sigma_pos, float), f64(gnss.sigma_vel, float)
+    else:
+        sig_pos = sig_vel = np.zeros((0, 3))
     if has_air:
         assert log.air is not None
         air_t, air_alt = log.air.t, log.air.baro_alt_m
@@ -332,29 +349,31 @@ def run_forward(
     def zeros32(*shape: int) -> NDArray[np.float32]:
         return np.zeros(shape, dtype=np.float32)
 
-    # Exact replay by the smoother needs lin, nu, r_eff, s_a, used, lever_n, the checkpoints
-    # (float64); what is only reported or tested (x, variances, weights, beta, the running
-    # sensor-error estimates, which the kernel carries in float64) is float32.
+    # Exact replay by the smoother needs lin, nu, r_eff, used, lever_n, the checkpoints
+    # (float64) and the inflations (the kernel returns them as a list); what is only reported
+    # or tested (x, variances, weights, beta, the running sensor-error estimates, which the
+    # kernel carries in float64) is float32.
     rec: dict[str, Any] = dict(
         lin=zeros(E, K.LIN_SIZE), x=zeros32(E, n), nav=zeros(E, 10), est=zeros32(E, n - 9),
-        P_diag=zeros32(E, n), P_prior_diag=zeros32(E, n), lever_n=zeros(E, 6), nu=zeros(E, m),
-        r_nom=zeros32(E, m), r_eff=zeros(E, m), weight=zeros32(E, m), s_a=zeros(E, m),
+        P_diag=zeros32(E, n), P_prior_sensor_diag=zeros32(E, n - 9), lever_n=zeros(E, 6),
+        nu=zeros(E, m),
+        r_nom=zeros32(E, m), r_eff=zeros(E, m), weight=zeros32(E, m),
         alpha=zeros32(E, m), beta=zeros32(E, m), used=np.zeros((E, m), dtype=np.int8),
         t_meas=zeros(E, 2), ckpt_U=zeros(C, n, n), ckpt_d=zeros(C, n),
     )  # fmt: skip
     E_full = E if options.keep_covariance else 0
     rec["U_post"], rec["d_post"] = zeros(E_full, n, n), zeros(E_full, n)
     lever_b = np.asarray(log.manifest.lever_arm_m, dtype=float)
-    f64 = np.ascontiguousarray
-    K.ins_forward(
+    rec["sa_at"], rec["sa_val"] = K.ins_forward(
         f64(imu.t, float), f64(imu.dv, float), f64(imu.dtheta, float), nav0, k_ep, grid.t,
-        grid.gnss_ep, f64(g_t), f64(llh), f64(gnss.v_n, float), f64(r_g),
+        grid.gnss_ep, f64(g_t), f64(gnss.lat_deg, float), f64(gnss.lon_deg, float),
+        f64(gnss.alt_m, float), f64(gnss.v_n, float), sig_pos, sig_vel,
         grid.air_ep if use_baro else np.zeros(0, np.int64), f64(air_t, float),
         f64(air_alt, float), float(air_r), lever_b,
         ci, cf, U0, d0,
-        rec["lin"], rec["x"], rec["nav"], rec["est"], rec["P_diag"], rec["P_prior_diag"],
-        rec["lever_n"],
-        rec["nu"], rec["r_nom"], rec["r_eff"], rec["weight"], rec["s_a"], rec["alpha"],
+        rec["lin"], rec["x"], rec["nav"], rec["est"], rec["P_diag"],
+        rec["P_prior_sensor_diag"], rec["lever_n"], rec["nu"], rec["r_nom"], rec["r_eff"],
+        rec["weight"], rec["alpha"],
         rec["beta"], rec["used"], rec["t_meas"], rec["ckpt_U"], rec["ckpt_d"],
         rec["U_post"], rec["d_post"],
     )  # fmt: skip
