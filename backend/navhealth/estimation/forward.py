@@ -13,11 +13,16 @@ Memory choice: **checkpoint-and-recompute.** The U-D factors are stored only at 
 forward from its checkpoint with the same kernels (bit-identical, since the covariance
 recursion does not depend on the data), then sweeps it backward. This costs one more
 covariance pass and saves ``n^2`` floats per epoch, which is what makes a 10 h flight at
-10 Hz with 21 states fit in 1 GB. Measured by ``make bench``: 32 MB per flight-hour at 15
-states, 37 MB at 21; the 10 h, 21-state forward and smoothing pass peaked at 0.98 GB,
-including the 0.25 GB input log. What is only reported (variances, weights, beta, the
-pre-reset estimate) is kept in float32.
-``ForwardRecord.nbytes`` reports the actual size.
+10 Hz with 21 states fit in 1 GB. What is only reported (variances, weights, beta, the
+pre-reset estimate) is kept in float32; the prior inflations, rare, as a list (``sa_at``,
+``sa_val``); the prior variances for the sensor-error states only; and the GNSS fixes are
+converted per fix by the kernel, not copied whole-flight (issue 13: their freed copies were
+left as 43 MB of heap holes under the record). ``ForwardRecord.nbytes`` reports the actual
+size: 27.4 MB per flight-hour at 15 states, 31.2 MB at 21 (10-min flight, seed 0, scaled).
+The 10 h / 10 Hz GNSS / 21-state forward and smoothing pass peaks at 0.954 GB (VmHWM of the
+whole process, including 0.23 GB of interpreter and imports and the 0.24 GB input log; was
+1.019 GB before issue 13), measured by ``tests/benchmarks/bench_estimation.py --measure`` on
+its 10 h log (``make bench``'s memory table) with the numba cache warm.
 """
 
 from __future__ import annotations
