@@ -75,17 +75,8 @@ def read_only(engine: Engine) -> Engine:
     return engine.execution_options(**{READ_ONLY: True})
 
 
-#: PostgreSQL's connect timeout [s] unless the URL sets ``connect_timeout``: libpq waits
-#: forever and psycopg 130 s for a server that accepts the TCP connection but never answers
-#: (a dead route, a hung server); every request, the sweeper and ``/healthz`` would wait with
-#: it instead of answering 503 (issue 16 deliver 5: tests/reliability/test_dependency_cuts.py)
-PG_CONNECT_TIMEOUT_S = 5
-
-
 def make_engine(url: str) -> Engine:
-    """Engine for ``url``: SQLite gets its pragmas and its directory; PostgreSQL pre-pings and
-    gives up a connection attempt after :data:`PG_CONNECT_TIMEOUT_S` (the URL's own
-    ``connect_timeout`` query parameter wins)."""
+    """Engine for ``url``: SQLite gets its pragmas and its directory; PostgreSQL pre-pings."""
     u = make_url(url)
     if u.get_backend_name() == "sqlite":
         if u.database and u.database != ":memory:":
@@ -99,10 +90,7 @@ def make_engine(url: str) -> Engine:
         # never wait for or block a writer (issue 16 H2).
         event.listen(engine, "begin", _sqlite_begin)
         return engine
-    connect_args = {} if "connect_timeout" in u.query else {"connect_timeout": PG_CONNECT_TIMEOUT_S}
-    return create_engine(
-        url, pool_pre_ping=True, pool_size=10, max_overflow=10, connect_args=connect_args
-    )
+    return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=10)
 
 
 def make_sessionmaker(engine: Engine) -> sessionmaker[Session]:

@@ -55,25 +55,14 @@ IDENT_STEP = "navhealth.identify_step"
 IDENT_CURVE = "navhealth.identify_curve"
 
 
-#: Redis socket timeouts [s] (connect, and each command): without them a broker that accepts
-#: the TCP connection but never answers (a dead route, a hung server) holds a publish, and so
-#: the upload's answer, forever (issue 16 deliver 5, tests/reliability/test_dependency_cuts.py);
-#: above the workers' BRPOP timeout (1 s), so an idle consumer is not cut off
-BROKER_SOCKET_TIMEOUT_S = 5.0
-
 #: seconds between Celery's soft time limit (an exception in the task) and its hard one (the
 #: child killed), for an analysis stuck where the exception cannot reach it
 HARD_LIMIT_GRACE_S = 30.0
 
 
 @lru_cache(maxsize=4)
-def celery_app(
-    broker_url: str, queue: str, max_attempts: int, timeout_s: float = 0.0, publisher: bool = False
-) -> Any:
+def celery_app(broker_url: str, queue: str, max_attempts: int, timeout_s: float = 0.0) -> Any:
     """The Celery app for one broker and queue (only job ids travel through it).
-
-    ``publisher``: the API process's app, whose connection to the broker is tried once per
-    send (see :class:`CeleryRunner`); a worker keeps Celery's reconnection policy.
 
     ``timeout_s`` > 0 bounds an analysis (``NAVHEALTH_JOB_TIMEOUT_S``): the soft time limit
     fails the attempt as ``timed out after N s``; the hard limit kills the child and the
@@ -99,13 +88,7 @@ def celery_app(
         worker_prefetch_multiplier=1,
         task_ignore_result=True,  # the job row is the truth, not a result backend
         broker_connection_retry_on_startup=True,
-        broker_transport_options={
-            "visibility_timeout": 3600,
-            "socket_timeout": BROKER_SOCKET_TIMEOUT_S,
-            "socket_connect_timeout": BROKER_SOCKET_TIMEOUT_S,
-            # kombu retries the connection of a send 2 + 4 s otherwise (measured)
-            **({"max_retries": 0} if publisher else {}),
-        },
+        broker_transport_options={"visibility_timeout": 3600},
         worker_hijack_root_logger=False,
     )
 
@@ -151,15 +134,6 @@ def celery_app(
 
 
 class CeleryRunner:
-    """Sends job ids to the Celery queue from the API process.
-
-    One connection attempt and one publish, no result subscription: the job row is committed
-    before the send and the sweeper re-sends a job whose message was lost, so an unreachable
-    broker costs an upload at most one socket timeout and never its answer (Celery's
-    defaults reconnect, retry the publish and subscribe to a result nobody reads: 19 s per
-    upload with Redis refusing connections, forever with Redis silent; measured).
-    """
-
     name = "celery"
 
     def __init__(self, settings: Settings) -> None:
@@ -169,26 +143,16 @@ class CeleryRunner:
             settings.celery_queue,
             settings.max_attempts,
             settings.job_timeout_s,
-            publisher=True,
         )
 
     def submit(self, job_id: str) -> None:
-        self._send(TASK_NAME, job_id)
+        self.app.send_task(TASK_NAME, args=[job_id], queue=self.settings.celery_queue)
 
     def submit_identification(self, job_id: str) -> None:
-        self._send(IDENT_STEP, job_id)
+        self.app.send_task(IDENT_STEP, args=[job_id], queue=self.settings.celery_queue)
 
     def submit_calibration(self, job_id: str) -> None:
-        self._send(CALIBRATE, job_id)
-
-    def _send(self, task: str, job_id: str) -> None:
-        self.app.send_task(
-            task,
-            args=[job_id],
-            queue=self.settings.celery_queue,
-            ignore_result=True,
-            retry=False,
-        )
+        self.app.send_task(CALIBRATE, args=[job_id], queue=self.settings.celery_queue)
 
     def pending(self, job_id: str) -> bool:
         return False

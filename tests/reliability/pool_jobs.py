@@ -76,26 +76,3 @@ def ident_hang(job_id: str, spec: dict[str, Any]) -> str:
     """A per-flight identification task that never returns."""
     while True:
         time.sleep(60)
-
-
-def serve_with_stubbed_jobs(argv: list[str]) -> None:
-    """``navhealth serve`` whose local pool runs :func:`run` (the service's claim,
-    heartbeat and bookkeeping; the analysis stubbed): the runner is built at the app's start,
-    so replacing the factory here reaches it; the spawned pool processes import this module."""
-    from navhealth import worker
-    from navhealth.cli import main
-    from navhealth.local_runner import LocalRunner
-
-    def make_runner(settings: Any, sessions: Any) -> Any:
-        return LocalRunner(settings, sessions, job_fn=run)
-
-    worker.make_runner = make_runner
-    main(["serve", *argv])
-
-
-#: the command of such a server (``--port N`` is appended; the repository root on PYTHONPATH)
-STUBBED_SERVER = [
-    "-c",
-    "import sys; from tests.reliability import pool_jobs; "
-    "pool_jobs.serve_with_stubbed_jobs(sys.argv[1:])",
-]

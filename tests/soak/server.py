@@ -69,17 +69,8 @@ def reset_peak(pid: int) -> None:
 class Server:
     """``navhealth serve`` on ``url`` and ``data_dir``; :meth:`start` waits for ``/healthz``."""
 
-    def __init__(
-        self,
-        url: str,
-        data_dir: Path,
-        log_path: Path,
-        command: list[str] | None = None,
-        **env: Any,
-    ) -> None:
+    def __init__(self, url: str, data_dir: Path, log_path: Path, **env: Any) -> None:
         self.url, self.data_dir, self.log_path = url, data_dir, log_path
-        #: what runs the server (``--port`` is appended); ``navhealth serve`` by default
-        self.command = command or [sys.executable, "-m", "navhealth.cli", "serve"]
         self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}"
         self.env = {
@@ -102,7 +93,7 @@ class Server:
         log = open(self.log_path, "ab")  # noqa: SIM115 - the child owns it
         t0 = time.monotonic()
         self.proc = subprocess.Popen(
-            [*self.command, "--port", str(self.port)],
+            [sys.executable, "-m", "navhealth.cli", "serve", "--port", str(self.port)],
             env=self.env,
             stdout=log,
             stderr=subprocess.STDOUT,
